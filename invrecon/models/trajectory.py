@@ -1,0 +1,474 @@
+"""Planar 3-DOF post-impact trajectory of a four-wheeled vehicle, from separation to rest.
+
+The state is integrated in the inertial frame (SAE axes: X, Y on the ground, Z down, heading psi and
+yaw rate r positive clockwise seen from above): ``(X, Y, psi, V_X, V_Y, r)``. Tire forces act at the
+four wheels (``invrecon.models.tires``) with static and quasi-static load transfer; friction zones,
+aerodynamic drag and steer are included. Integration is fixed-step fourth-order Runge-Kutta inside
+``jit``, to rest by EDSMAC4's stop criteria (speed and yaw rate below thresholds) or a time limit.
+
+Two loops share one step: :func:`rest_state` runs a scan over chunks of steps whose remaining chunks
+are skipped once the vehicle has stopped, so that it is reverse-mode differentiable (``jax.grad``);
+:func:`rest_state_fast` runs a ``while_loop`` (forward-mode only) for batches under ``vmap``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+from jax import Array
+
+from invrecon.models.tires import forces_at_load, slip_state
+from invrecon.units import MPH, STANDARD_GRAVITY
+from invrecon.vehicle import Vehicle, WheelConditions, pytree
+
+DEFAULT_DT = 0.01
+"""Default integration step [s]: on the SAE 2020-01-0639 spin-out (7.6 rad/s) its rest state is
+within 0.01 ft and 0.01 deg of a 0.5 ms step (docs/trajectory.md)."""
+
+CHUNK_STEPS = 50
+"""Steps per chunk of the differentiable loop; chunks after the stop are skipped."""
+
+INITIAL_TRANSFER_PASSES = 6
+"""Fixed-point passes that find the quasi-static load transfer at separation."""
+
+ZONE_EDGE_WIDTH = 0.05
+"""Width [m] over which a friction zone's multiplier blends in across its edge."""
+
+
+@pytree
+class FrictionZone:
+    """A polygon (vertices, shape (n, 2), inertial frame [m]) with a friction ``multiplier`` [-]."""
+
+    vertices: Array
+    multiplier: Array | float
+
+
+@pytree
+class Scene:
+    """The road: tire-road friction, friction zones, air density and gravity.
+
+    Attributes
+    ----------
+    friction : [-] tire-road friction coefficient outside any zone.
+    zones : friction zones; where they overlap, the later one wins.
+    air_density : [kg/m^3]
+    gravity : [m/s^2]
+    """
+
+    friction: Array | float
+    zones: tuple[FrictionZone, ...] = ()
+    air_density: Array | float = 1.204
+    gravity: Array | float = STANDARD_GRAVITY
+
+
+@pytree
+class PlanarState:
+    """Planar state in the inertial frame: CG position [m], heading [rad], velocity [m/s], yaw rate
+    [rad/s]. Heading is continuous (whole turns accumulate)."""
+
+    x: Array
+    y: Array
+    heading: Array
+    velocity_x: Array
+    velocity_y: Array
+    yaw_rate: Array
+
+    def as_array(self) -> Array:
+        """Stacked ``(x, y, heading, velocity_x, velocity_y, yaw_rate)``."""
+        return jnp.stack(
+            [self.x, self.y, self.heading, self.velocity_x, self.velocity_y, self.yaw_rate], axis=-1
+        )
+
+    @classmethod
+    def from_array(cls, values: Array) -> PlanarState:
+        """Inverse of :meth:`as_array`."""
+        return cls(*(values[..., i] for i in range(6)))
+
+    @property
+    def forward_velocity(self) -> Array:
+        """Velocity along the vehicle's x axis [m/s]."""
+        return self.velocity_x * jnp.cos(self.heading) + self.velocity_y * jnp.sin(self.heading)
+
+    @property
+    def lateral_velocity(self) -> Array:
+        """Velocity along the vehicle's y axis (to its right) [m/s]."""
+        return -self.velocity_x * jnp.sin(self.heading) + self.velocity_y * jnp.cos(self.heading)
+
+
+def separation_state(
+    x: float,
+    y: float,
+    heading: float,
+    forward_velocity: float,
+    lateral_velocity: float,
+    yaw_rate: float,
+) -> PlanarState:
+    """The inertial state from a separation state given in the vehicle frame.
+
+    V_X = u cos(psi) - v sin(psi), V_Y = u sin(psi) + v cos(psi) (SAE axes, psi clockwise).
+    """
+    c, s = jnp.cos(heading), jnp.sin(heading)
+    as_float = lambda value: jnp.asarray(value, dtype=float)  # noqa: E731
+    return PlanarState(
+        x=as_float(x),
+        y=as_float(y),
+        heading=as_float(heading),
+        velocity_x=as_float(forward_velocity * c - lateral_velocity * s),
+        velocity_y=as_float(forward_velocity * s + lateral_velocity * c),
+        yaw_rate=as_float(yaw_rate),
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class Settings:
+    """Integration settings (static: they fix the shape of the loop).
+
+    Attributes
+    ----------
+    dt : [s] fixed Runge-Kutta step.
+    max_time : [s] time limit (EDSMAC4's default 12 s).
+    stop_speed : [m/s] the CG speed below which the vehicle may be at rest (0.25 mph).
+    stop_yaw_rate : [rad/s] the yaw rate below which it may be at rest (5 deg/s).
+    load_transfer_passes : extra fixed-point passes of the quasi-static load transfer in each force
+        evaluation, each warm-started from the previous Runge-Kutta stage: 0 leaves a lag of one
+        stage (first order in dt), 1 is converged to second order (the default).
+    """
+
+    dt: float = DEFAULT_DT
+    max_time: float = 12.0
+    stop_speed: float = 0.25 * MPH
+    stop_yaw_rate: float = math.radians(5.0)
+    load_transfer_passes: int = 1
+
+    @property
+    def max_steps(self) -> int:
+        """Steps to reach the time limit."""
+        return math.ceil(self.max_time / self.dt - 1e-9)
+
+
+def _zone_blend(points: Array, zone: FrictionZone) -> Array:
+    """How far inside ``zone`` each point lies, 0 outside to 1 inside, blended over the edge.
+
+    Signed distance to the polygon (positive inside, by the crossing rule) through a logistic of
+    width ``ZONE_EDGE_WIDTH``; continuous because the sign flips only where the distance is zero.
+    """
+    start = zone.vertices
+    end = jnp.roll(zone.vertices, -1, axis=0)
+    edge = end - start
+    rel = points[:, None, :] - start[None, :, :]
+    t = jnp.clip(jnp.sum(rel * edge, -1) / jnp.sum(edge * edge, -1), 0.0, 1.0)
+    gap = rel - t[..., None] * edge
+    distance = jnp.sqrt(jnp.min(jnp.sum(gap * gap, -1), axis=1) + 1e-12)
+    py = points[:, None, 1]
+    crosses = (start[None, :, 1] > py) != (end[None, :, 1] > py)
+    x_cross = start[None, :, 0] + (py - start[None, :, 1]) * edge[None, :, 0] / jnp.where(
+        edge[None, :, 1] == 0.0, 1.0, edge[None, :, 1]
+    )
+    inside = jnp.sum(crosses & (points[:, None, 0] < x_cross), axis=1) % 2 == 1
+    signed = jnp.where(inside, distance, -distance)
+    return jax.nn.sigmoid(signed / ZONE_EDGE_WIDTH)
+
+
+def friction_at(points: Array, scene: Scene) -> Array:
+    """Tire-road friction at each point (shape (n, 2), inertial [m]): base times zone multipliers."""
+    multiplier = jnp.ones(points.shape[0])
+    for zone in scene.zones:
+        blend = _zone_blend(points, zone)
+        multiplier = multiplier * (1.0 - blend) + zone.multiplier * blend
+    return scene.friction * multiplier
+
+
+def _wheel_sum(values: Array) -> Array:
+    """Sum over the four wheels, written out: XLA fuses it, where a reduction ends a fusion."""
+    return values[0] + values[1] + values[2] + values[3]
+
+
+class _Model(NamedTuple):
+    """Everything a force evaluation needs that stays constant through a run (computed once)."""
+
+    mass: Array
+    yaw_inertia: Array
+    wheel_x: Array
+    wheel_y: Array
+    steer_cos: Array
+    steer_sin: Array
+    static: Array
+    pitch: Array
+    roll: Array
+    friction_multiplier: Array
+    cornering_stiffness: Array
+    longitudinal_stiffness: Array
+    drag: Array
+    slip: Array
+    locked: Array
+    frontal_drag: Array
+    side_drag: Array
+    side_force_arm: Array
+    scene: Scene
+
+
+def _prepare(vehicle: Vehicle, wheels: WheelConditions, scene: Scene) -> _Model:
+    """Load transfer coefficients, wheel geometry and drag factors of one run.
+
+    Quasi-static load transfer (EDSMAC4): dF_z = -+ m a_x h / (2L) on each front / rear wheel, and
+    +- RCD m a_y h / T_f on the left / right front wheel, +- (1 - RCD) m a_y h / T_r at the rear.
+    """
+    m, h = vehicle.mass, vehicle.cg_height
+    rcd = vehicle.roll_couple_distribution
+    positions = vehicle.wheel_positions
+    half_rho = 0.5 * scene.air_density
+    aero = vehicle.aerodynamics
+    return _Model(
+        mass=m,
+        yaw_inertia=vehicle.yaw_inertia,
+        wheel_x=positions[:, 0],
+        wheel_y=positions[:, 1],
+        steer_cos=jnp.cos(wheels.steer),
+        steer_sin=jnp.sin(wheels.steer),
+        static=vehicle.static_wheel_loads(scene.gravity),
+        pitch=jnp.array([-0.5, -0.5, 0.5, 0.5]) * m * h / vehicle.wheelbase,
+        roll=jnp.array([1.0, -1.0, 0.0, 0.0]) * rcd * m * h / vehicle.front_track
+        + jnp.array([0.0, 0.0, 1.0, -1.0]) * (1.0 - rcd) * m * h / vehicle.rear_track,
+        friction_multiplier=jnp.asarray(vehicle.tire.friction_multiplier),
+        cornering_stiffness=jnp.asarray(vehicle.tire.cornering_stiffness),
+        longitudinal_stiffness=jnp.asarray(vehicle.tire.longitudinal_stiffness),
+        drag=wheels.drag,
+        slip=wheels.slip,
+        locked=wheels.locked,
+        frontal_drag=half_rho * aero.frontal_drag_area,
+        side_drag=half_rho * aero.side_drag_area,
+        side_force_arm=jnp.asarray(aero.side_force_arm),
+        scene=scene,
+    )
+
+
+def _derivative(state: Array, transfer: Array, model: _Model, passes: int):
+    """State derivative, and the body-frame acceleration (a_x, a_y) it implies.
+
+    ``transfer`` is the body-frame acceleration [m/s^2] that sets the quasi-static load transfer;
+    ``passes`` more fixed-point passes recompute it from the tire forces. The returned acceleration
+    warm-starts the next evaluation.
+    """
+    x, y, psi, vx, vy, r = (state[i] for i in range(6))
+    c, s = jnp.cos(psi), jnp.sin(psi)
+    u = vx * c + vy * s
+    v = -vx * s + vy * c
+
+    wx, wy = model.wheel_x, model.wheel_y
+    if model.scene.zones:
+        ground = jnp.stack([x + wx * c - wy * s, y + wx * s + wy * c], axis=-1)
+        mu = friction_at(ground, model.scene) * model.friction_multiplier
+    else:
+        mu = model.scene.friction * model.friction_multiplier * jnp.ones(4)
+
+    wheel_u = u - r * wy
+    wheel_v = v + r * wx
+    cd, sd = model.steer_cos, model.steer_sin
+    slips = slip_state(
+        wheel_u * cd + wheel_v * sd,
+        -wheel_u * sd + wheel_v * cd,
+        mu,
+        model.cornering_stiffness,
+        model.longitudinal_stiffness,
+        model.drag,
+        model.slip,
+        model.locked,
+    )
+
+    aero_x = -model.frontal_drag * u * jnp.abs(u)
+    aero_y = -model.side_drag * v * jnp.abs(v)
+    aero_moment = -model.side_force_arm * aero_y
+
+    def resultant(ax, ay):
+        normal = jnp.maximum(model.static + model.pitch * ax + model.roll * ay, 0.0)
+        fx_w, fy_w = forces_at_load(slips, normal)
+        fx = fx_w * cd - fy_w * sd
+        fy = fx_w * sd + fy_w * cd
+        force_x = _wheel_sum(fx) + aero_x
+        force_y = _wheel_sum(fy) + aero_y
+        moment = _wheel_sum(wx * fy - wy * fx) + aero_moment
+        return force_x / model.mass, force_y / model.mass, moment
+
+    ax, ay, moment = resultant(transfer[0], transfer[1])
+    for _ in range(passes):
+        ax, ay, moment = resultant(ax, ay)
+    rate = jnp.stack([vx, vy, r, ax * c - ay * s, ax * s + ay * c, moment / model.yaw_inertia])
+    return rate, jnp.stack([ax, ay])
+
+
+def _rk4_step(state, transfer, dt, model, passes):
+    """One Runge-Kutta step; each stage warm-starts the load transfer from the stage before."""
+    k1, a1 = _derivative(state, transfer, model, passes)
+    k2, a2 = _derivative(state + 0.5 * dt * k1, a1, model, passes)
+    k3, a3 = _derivative(state + 0.5 * dt * k2, a2, model, passes)
+    k4, a4 = _derivative(state + dt * k3, a3, model, passes)
+    return state + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4), a4
+
+
+def _initial_transfer(state, model):
+    """The quasi-static acceleration at the start, by fixed-point passes from static loads."""
+    return _derivative(state, jnp.zeros(2), model, INITIAL_TRANSFER_PASSES)[1]
+
+
+def _at_rest(state, settings: Settings):
+    speed_squared = state[3] ** 2 + state[4] ** 2
+    return (speed_squared < settings.stop_speed**2) & (jnp.abs(state[5]) < settings.stop_yaw_rate)
+
+
+def _completed(state, transfer, model, passes):
+    """Add the small distance and rotation still to go at the stop, at the current deceleration.
+
+    At the stop criteria the vehicle still moves at up to ``stop_speed``; under a constant
+    deceleration a it travels V|V| / (2a) further (and turns r|r| / (2 alpha)). Adding this makes the
+    rest state continuous in the step at which the criteria are met (so finite differences and the
+    time-step study see no jumps of V dt) and removes most of the threshold's bias.
+    """
+    rate, _ = _derivative(state, transfer, model, passes)
+    speed = jnp.sqrt(state[3] ** 2 + state[4] ** 2 + 1e-12)
+    decel = -(rate[3] * state[3] + rate[4] * state[4]) / speed
+    decel = jnp.maximum(decel, 0.1 * model.scene.gravity)
+    yaw_decel = jnp.maximum(-rate[5] * jnp.sign(state[5]), 0.5)
+    go = 0.5 * speed / decel
+    turn = 0.5 * state[5] * jnp.abs(state[5]) / yaw_decel
+    return state.at[0].add(state[3] * go).at[1].add(state[4] * go).at[2].add(turn)
+
+
+class Rest(NamedTuple):
+    """The state at rest, the time it was reached [s], and whether the stop criteria were met."""
+
+    state: PlanarState
+    time: Array
+    stopped: Array
+
+
+class _Carry(NamedTuple):
+    state: Array
+    transfer: Array
+    steps: Array
+    stopped: Array
+
+
+def _start(initial: PlanarState, model: _Model, settings: Settings) -> _Carry:
+    state = initial.as_array()
+    transfer = _initial_transfer(state, model)
+    return _Carry(state, transfer, jnp.asarray(0), _at_rest(state, settings))
+
+
+def _advance(carry: _Carry, model: _Model, settings: Settings) -> _Carry:
+    """One step, or none once the vehicle is at rest or the time limit is reached."""
+    moving = ~carry.stopped & (carry.steps < settings.max_steps)
+    state, transfer = _rk4_step(
+        carry.state, carry.transfer, settings.dt, model, settings.load_transfer_passes
+    )
+    state = jnp.where(moving, state, carry.state)
+    transfer = jnp.where(moving, transfer, carry.transfer)
+    steps = carry.steps + moving.astype(carry.steps.dtype)
+    stopped = carry.stopped | (moving & _at_rest(state, settings))
+    return _Carry(state, transfer, steps, stopped)
+
+
+def _finish(carry: _Carry, model: _Model, settings: Settings) -> Rest:
+    done = _completed(carry.state, carry.transfer, model, settings.load_transfer_passes)
+    final = jnp.where(carry.stopped, done, carry.state)
+    return Rest(PlanarState.from_array(final), carry.steps * settings.dt, carry.stopped)
+
+
+def rest_state(
+    vehicle: Vehicle,
+    wheels: WheelConditions,
+    scene: Scene,
+    initial: PlanarState,
+    settings: Settings = Settings(),
+) -> Rest:
+    """Simulate from ``initial`` to rest; reverse-mode differentiable.
+
+    Parameters
+    ----------
+    vehicle, wheels, scene : the vehicle, its post-impact wheel conditions, and the road.
+    initial : state at separation (inertial frame).
+    settings : step, time limit and stop criteria (static).
+
+    Returns
+    -------
+    :class:`Rest`: the rest state (position [m], continuous heading [rad]), the time [s] and whether
+    the stop criteria were met before the time limit (if not, the state at the limit).
+
+    Notes
+    -----
+    Fourth-order Runge-Kutta at a fixed step ``settings.dt``; the stop test follows EDSMAC4 (SAE
+    2020-01-0639, Appendix C: linear 0.25 mph, angular 5 deg/s). Chunks of ``CHUNK_STEPS`` steps
+    after the stop are skipped by ``lax.cond``, so one run costs what its motion needs.
+    """
+    model = _prepare(vehicle, wheels, scene)
+    chunks = -(-settings.max_steps // CHUNK_STEPS)
+
+    def step(carry, _):
+        return _advance(carry, model, settings), None
+
+    def run_chunk(carry):
+        return jax.lax.scan(step, carry, None, length=CHUNK_STEPS)[0]
+
+    def chunk(carry, _):
+        finished = carry.stopped | (carry.steps >= settings.max_steps)
+        return jax.lax.cond(finished, lambda c: c, run_chunk, carry), None
+
+    start = _start(initial, model, settings)
+    carry, _ = jax.lax.scan(chunk, start, None, length=chunks)
+    return _finish(carry, model, settings)
+
+
+def rest_state_fast(
+    vehicle: Vehicle,
+    wheels: WheelConditions,
+    scene: Scene,
+    initial: PlanarState,
+    settings: Settings = Settings(),
+) -> Rest:
+    """As :func:`rest_state`, with a ``while_loop``: the fastest under ``vmap`` (forward-mode only).
+
+    A ``vmap``ped batch runs until its last member stops, with the stopped ones held.
+    """
+    model = _prepare(vehicle, wheels, scene)
+
+    def moving(carry):
+        return ~carry.stopped & (carry.steps < settings.max_steps)
+
+    def advance(carry):
+        return _advance(carry, model, settings)
+
+    start = _start(initial, model, settings)
+    carry = jax.lax.while_loop(moving, advance, start)
+    return _finish(carry, model, settings)
+
+
+class History(NamedTuple):
+    """Time history: ``times`` [s] (n,), ``states`` (n, 6) inertial, held at rest once stopped."""
+
+    times: Array
+    states: Array
+    rest: Rest
+
+
+def trajectory(
+    vehicle: Vehicle,
+    wheels: WheelConditions,
+    scene: Scene,
+    initial: PlanarState,
+    settings: Settings = Settings(),
+) -> History:
+    """The whole time history to rest (held at rest once stopped), for diagrams and checks."""
+    model = _prepare(vehicle, wheels, scene)
+
+    def step(carry, _):
+        carry = _advance(carry, model, settings)
+        return carry, carry.state
+
+    start = _start(initial, model, settings)
+    carry, states = jax.lax.scan(step, start, None, length=settings.max_steps)
+    states = jnp.concatenate([start.state[None, :], states], axis=0)
+    times = jnp.arange(settings.max_steps + 1) * settings.dt
+    return History(times, states, _finish(carry, model, settings))

@@ -1,0 +1,190 @@
+"""From a validated case to model runs: the trajectory to rest and SPIN2, per vehicle."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from invrecon.case import Case, VehicleSpec
+from invrecon.models.spin import spin2_separation
+from invrecon.models.trajectory import (
+    DEFAULT_DT,
+    FrictionZone,
+    PlanarState,
+    Rest,
+    Scene,
+    Settings,
+    rest_state,
+    separation_state,
+    trajectory,
+)
+
+
+def scene_from_case(case: Case) -> Scene:
+    """The case's scene as a :class:`Scene` pytree (SI)."""
+    zones = tuple(
+        FrictionZone(vertices=jnp.asarray(zone.polygon, dtype=float), multiplier=zone.multiplier)
+        for zone in case.scene.friction_zones
+    )
+    return Scene(friction=case.scene.friction, zones=zones, air_density=case.scene.air_density)
+
+
+def settings_from_case(case: Case, dt: float | None = None) -> Settings:
+    """Integration settings: ``dt`` if given, else the case's, else :data:`DEFAULT_DT`."""
+    step = dt if dt is not None else case.simulation.dt
+    return Settings(
+        dt=step if step is not None else DEFAULT_DT,
+        max_time=case.simulation.max_time,
+        stop_speed=case.simulation.stop_speed,
+        stop_yaw_rate=case.simulation.stop_yaw_rate,
+    )
+
+
+def initial_state(spec: VehicleSpec) -> PlanarState:
+    """The separation state of a vehicle; the case must give one."""
+    sep = spec.separation
+    if sep is None:
+        raise ValueError(
+            f"vehicles (id {spec.id!r}).separation: missing; a simulation starts from a separation state "
+            "(x, y, heading, forward_velocity, lateral_velocity, yaw_rate)"
+        )
+    return separation_state(
+        sep.x, sep.y, sep.heading, sep.forward_velocity, sep.lateral_velocity, sep.yaw_rate
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class VehicleRun:
+    """One vehicle's simulated spin-out (SI), with its time history when asked for."""
+
+    vehicle_id: str
+    rest_x: float
+    rest_y: float
+    rest_heading: float
+    rest_time: float
+    stopped: bool
+    dt: float
+    evidence_miss: float
+    has_evidence: bool
+    history: np.ndarray | None = None
+
+
+_rest = jax.jit(rest_state, static_argnames="settings")
+_history = jax.jit(trajectory, static_argnames="settings")
+
+
+def simulate_vehicle(
+    case: Case, spec: VehicleSpec, dt: float | None = None, history: bool = False
+) -> VehicleRun:
+    """Simulate one vehicle of ``case`` from separation to rest."""
+    settings = settings_from_case(case, dt)
+    args = (spec.to_vehicle(), spec.to_wheel_conditions(), scene_from_case(case), initial_state(spec))
+    states = None
+    if history:
+        result = _history(*args, settings=settings)
+        rest: Rest = result.rest
+        steps = round(float(rest.time) / settings.dt)
+        states = np.asarray(result.states[: steps + 1])
+    else:
+        rest = _rest(*args, settings=settings)
+    x, y, heading = float(rest.state.x), float(rest.state.y), float(rest.state.heading)
+    miss = math.nan
+    if spec.rest is not None:
+        miss = math.hypot(x - spec.rest.x, y - spec.rest.y)
+    return VehicleRun(
+        vehicle_id=spec.id,
+        rest_x=x,
+        rest_y=y,
+        rest_heading=heading,
+        rest_time=float(rest.time),
+        stopped=bool(rest.stopped),
+        dt=settings.dt,
+        evidence_miss=miss,
+        has_evidence=spec.rest is not None,
+        history=states,
+    )
+
+
+def simulate_case(case: Case, dt: float | None = None, history: bool = False) -> list[VehicleRun]:
+    """Simulate every vehicle of ``case`` that has a separation state."""
+    specs = [spec for spec in case.vehicles if spec.separation is not None]
+    if not specs:
+        raise ValueError(
+            "vehicles[*].separation: no vehicle has a separation state; simulate needs at least one"
+        )
+    return [simulate_vehicle(case, spec, dt, history) for spec in specs]
+
+
+def deceleration_fraction(spec: VehicleSpec, friction: float) -> float:
+    """SPIN2's theta: the load-weighted share of full braking over the four wheels.
+
+    A locked wheel counts 1; a rolling or braked wheel its drag over the friction, plus for a brake
+    slip s the brush force C_s s / (1 - s) over the friction force, at most 1.
+    """
+    vehicle = spec.to_vehicle()
+    loads = np.asarray(vehicle.static_wheel_loads())
+    wheels = (spec.wheels.lf, spec.wheels.rf, spec.wheels.lr, spec.wheels.rr)
+    shares = []
+    for wheel, load in zip(wheels, loads, strict=True):
+        if wheel.condition == "locked":
+            shares.append(1.0)
+            continue
+        brake = spec.tires.longitudinal_stiffness * wheel.slip / (1.0 - wheel.slip)
+        shares.append(min(1.0, wheel.drag / friction + brake / (friction * load)))
+    return float(np.dot(shares, loads) / loads.sum())
+
+
+@dataclasses.dataclass(frozen=True)
+class Spin2Result:
+    """SPIN2 separation velocities of one vehicle (SI)."""
+
+    vehicle_id: str
+    speed: float
+    forward_velocity: float
+    lateral_velocity: float
+    yaw_rate: float
+    branch: str
+    theta: float
+
+
+def spin2_case(case: Case) -> list[Spin2Result]:
+    """SPIN2 for every vehicle with both a separation state and rest evidence."""
+    results = []
+    for spec in case.vehicles:
+        if spec.separation is None or spec.rest is None:
+            continue
+        vehicle = spec.to_vehicle()
+        theta = deceleration_fraction(spec, case.scene.friction)
+        out = spin2_separation(
+            spec.separation.x,
+            spec.separation.y,
+            spec.separation.heading,
+            spec.rest.x,
+            spec.rest.y,
+            spec.rest.heading,
+            float(vehicle.wheelbase),
+            float(vehicle.radius_of_gyration_squared),
+            case.scene.friction * spec.tires.friction_multiplier,
+            theta,
+        )
+        results.append(
+            Spin2Result(
+                vehicle_id=spec.id,
+                speed=float(out.speed),
+                forward_velocity=float(out.forward_velocity),
+                lateral_velocity=float(out.lateral_velocity),
+                yaw_rate=float(out.yaw_rate),
+                branch="path ratio (5.0-9.0)" if bool(out.path_ratio_branch) else "general (10.0-11.0)",
+                theta=theta,
+            )
+        )
+    if not results:
+        raise ValueError(
+            "vehicles[*]: SPIN2 needs a vehicle with both a separation state and rest evidence "
+            "([vehicles.separation] and [vehicles.rest])"
+        )
+    return results

@@ -1,0 +1,81 @@
+"""The simulate and spin2 commands: JSON keys, plots, exit codes and messages."""
+
+import json
+import math
+import tomllib
+
+from typer.testing import CliRunner
+
+from invrecon.cli import app
+from invrecon.units import FOOT
+
+from .conftest import ACCORD
+
+runner = CliRunner()
+
+
+def test_simulate_json_has_the_contracted_keys():
+    result = runner.invoke(app, ["simulate", str(ACCORD), "--json"])
+    assert result.exit_code == 0, result.output
+    payload = json.loads(result.stdout)
+    rest = payload["vehicles"]["accord"]["rest"]
+    assert set(rest) == {"x_m", "y_m", "heading_deg", "time_s"}
+    assert 18.3 <= rest["x_m"] / FOOT <= 36.6
+    # Continuous heading: close to three turns clockwise, not wrapped into [-180, 180).
+    assert -1055.0 <= rest["heading_deg"] <= -950.0
+
+
+def test_simulate_dt_override_and_plot(tmp_path):
+    picture = tmp_path / "accord.png"
+    result = runner.invoke(app, ["simulate", str(ACCORD), "--json", "--dt", "0.005", "--plot", str(picture)])
+    assert result.exit_code == 0, result.output
+    payload = json.loads(result.stdout)
+    assert payload["vehicles"]["accord"]["dt_s"] == 0.005
+    assert picture.stat().st_size > 20_000
+    assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_simulate_table_for_people():
+    result = runner.invoke(app, ["simulate", str(ACCORD)])
+    assert result.exit_code == 0
+    assert "accord" in result.stdout
+    assert "heading (deg)" in result.stdout
+
+
+def test_spin2_json():
+    result = runner.invoke(app, ["spin2", str(ACCORD), "--json"])
+    assert result.exit_code == 0, result.output
+    accord = json.loads(result.stdout)["vehicles"]["accord"]
+    # From EDSMAC4's rest position SPIN2 lands within 15% of the separation speed that made it.
+    true_speed = math.hypot(59.04, 18.17) * FOOT
+    assert abs(accord["separation_speed_mps"] - true_speed) / true_speed < 0.15
+    assert accord["yaw_rate_deg_s"] < 0
+
+
+def test_bad_case_exits_2_naming_the_field(tmp_path):
+    text = ACCORD.read_text().replace('cg_height = "21.13 in"', 'cg_height = "-21.13 in"')
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    assert tomllib.loads(text)["vehicles"][0]["cg_height"] == "-21.13 in"
+    result = runner.invoke(app, ["simulate", str(path), "--json"])
+    assert result.exit_code == 2
+    assert result.stdout == ""
+    assert "vehicles[0].cg_height = '-21.13 in'" in result.stderr
+    assert "greater than or equal to 0" in result.stderr
+
+
+def test_bad_dt_exits_2():
+    result = runner.invoke(app, ["simulate", str(ACCORD), "--dt", "0"])
+    assert result.exit_code == 2
+    assert "--dt" in result.stderr
+
+
+def test_case_without_separation_is_a_clear_error(tmp_path):
+    text = ACCORD.read_text()
+    start = text.index("[vehicles.separation]")
+    end = text.index("# The rest used as evidence")
+    path = tmp_path / "no_separation.toml"
+    path.write_text(text[:start] + text[end:])
+    result = runner.invoke(app, ["simulate", str(path)])
+    assert result.exit_code == 2
+    assert "separation" in result.stderr
