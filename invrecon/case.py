@@ -16,9 +16,6 @@ from typing import Annotated, Any, Literal
 
 from annotated_types import Ge, Gt, Le
 from pydantic import (
-    BaseModel,
-    BeforeValidator,
-    ConfigDict,
     Field,
     ValidationError,
     model_validator,
@@ -26,6 +23,22 @@ from pydantic import (
 
 from invrecon.case_crush import CrushEvidence
 from invrecon.case_impact import ImpactSection
+from invrecon.case_solve import EdrRecord, SolveSection
+from invrecon.schema import (
+    Angle,
+    AngularVelocity,
+    Area,
+    CorneringStiffness,
+    Density,
+    Force,
+    Fraction,
+    Length,
+    Mass,
+    Speed,
+    Strict,
+    Time,
+    YawInertia,
+)
 from invrecon.units import STANDARD_GRAVITY, to_si
 from invrecon.vehicle import Aerodynamics, Tire, Vehicle, WheelConditions, build_vehicle
 
@@ -40,32 +53,10 @@ class CaseError(ValueError):
         super().__init__("\n".join(messages))
 
 
-def _si(kind: str):
-    return BeforeValidator(lambda value: to_si(value, kind))
-
-
-Length = Annotated[float, _si("length")]
-Area = Annotated[float, _si("area")]
-Mass = Annotated[float, _si("mass")]
-Force = Annotated[float, _si("force")]
-Time = Annotated[float, _si("time")]
-Speed = Annotated[float, _si("speed")]
-Angle = Annotated[float, _si("angle")]
-AngularVelocity = Annotated[float, _si("angular_velocity")]
-YawInertia = Annotated[float, _si("yaw_inertia")]
-CorneringStiffness = Annotated[float, _si("cornering_stiffness")]
-Density = Annotated[float, _si("density")]
-Fraction = Annotated[float, _si("dimensionless"), Ge(0.0), Le(1.0)]
 PositiveLength = Annotated[Length, Gt(0.0)]
 NonNegativeLength = Annotated[Length, Ge(0.0)]
 StandardDeviationLength = Annotated[Length, Gt(0.0)]
 StandardDeviationAngle = Annotated[Angle, Gt(0.0)]
-
-
-class Strict(BaseModel):
-    """Base of every case-file table: unknown keys are errors, values are immutable."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
 
 
 class TireSpec(Strict):
@@ -291,6 +282,9 @@ class Case(Strict):
     vehicles: Annotated[list[VehicleSpec], Field(min_length=1)]
     simulation: SimulationSpec = SimulationSpec()
     impact: ImpactSection | None = None
+    # sections of the inverse problem attach here (issue 5)
+    solve: SolveSection | None = None
+    edr: list[EdrRecord] = []
 
     @model_validator(mode="before")
     @classmethod

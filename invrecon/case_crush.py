@@ -5,8 +5,7 @@ and its offset, 2, 4 or 6 equally spaced depths, optionally the principal direct
 the crush stiffness (A, B and optionally G) or a stiffness class from ``priors/``. See
 docs/case-files.md (section "Crush evidence") and docs/crush.md.
 
-The tables follow case.py's conventions (unknown keys are errors, values frozen, quantities through
-:func:`invrecon.units.to_si`); they do not import case.py, which imports this module.
+The tables are built from invrecon.schema, like every table of a case file.
 """
 
 from __future__ import annotations
@@ -18,9 +17,6 @@ from typing import Annotated, Any, Literal
 import jax.numpy as jnp
 from annotated_types import Ge, Gt, Le
 from pydantic import (
-    BaseModel,
-    BeforeValidator,
-    ConfigDict,
     Field,
     ValidationInfo,
     field_validator,
@@ -29,25 +25,14 @@ from pydantic import (
 
 from invrecon.models import crush
 from invrecon.priors import crush_stiffness_prior
-from invrecon.units import to_si
+from invrecon.schema import Angle, Force, ForcePerWidth, Length, StiffnessPerWidth, Strict
+
+_ForcePerWidth = Annotated[ForcePerWidth, Gt(0.0)]
+_StiffnessPerWidth = Annotated[StiffnessPerWidth, Gt(0.0)]
+_Force = Annotated[Force, Ge(0.0)]
 
 
-def _si(kind: str):
-    return BeforeValidator(lambda value: to_si(value, kind))
-
-
-_Length = Annotated[float, _si("length")]
-_Angle = Annotated[float, _si("angle")]
-_ForcePerWidth = Annotated[float, _si("force_per_width"), Gt(0.0)]
-_StiffnessPerWidth = Annotated[float, _si("stiffness_per_width"), Gt(0.0)]
-_Force = Annotated[float, _si("force"), Ge(0.0)]
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
-
-
-class StiffnessSpec(_Strict):
+class StiffnessSpec(Strict):
     """CRASH3 crush coefficients of the damaged face: A [N/m], B [N/m^2], G [N] (default A^2/2B)."""
 
     A: _ForcePerWidth
@@ -55,16 +40,16 @@ class StiffnessSpec(_Strict):
     G: _Force | None = None
 
 
-class CrushEvidence(_Strict):
+class CrushEvidence(Strict):
     """Measured crush of one vehicle (seed 001, eqs. 1 to 6, 33 to 36)."""
 
     side: Literal["front", "rear", "left", "right"]
-    width: _Length
-    offset: _Length = 0.0
-    depths: list[_Length]
+    width: Length
+    offset: Length = 0.0
+    depths: list[Length]
     energy_correction: Literal["crash3", "revised"] = "crash3"
     friction: Annotated[float, Ge(0.0), Le(1.0)] = crush.REVISED_ECF_FRICTION
-    pdof: _Angle | None = None
+    pdof: Angle | None = None
     stiffness: StiffnessSpec | None = None
     stiffness_class: Annotated[str | int | None, Field(alias="class")] = None
 

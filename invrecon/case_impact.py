@@ -14,31 +14,16 @@ import math
 from typing import TYPE_CHECKING, Annotated
 
 import jax.numpy as jnp
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from invrecon.models.impact import ImpactVehicle, validate_planar_impact
-from invrecon.units import to_si
+from invrecon.schema import Angle, AngularVelocity, Length, Number, Speed, Strict
 
 if TYPE_CHECKING:
     from invrecon.case import Case
 
 
-def _si(kind: str):
-    return BeforeValidator(lambda value: to_si(value, kind))
-
-
-_Length = Annotated[float, _si("length")]
-_Speed = Annotated[float, _si("speed")]
-_Angle = Annotated[float, _si("angle")]
-_AngularVelocity = Annotated[float, _si("angular_velocity")]
-_Number = Annotated[float, _si("dimensionless")]
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class ImpactVehicleSpec(_Strict):
+class ImpactVehicleSpec(Strict):
     """One vehicle's state at impact.
 
     ``impact_centre`` is (forward, right) of the CG in the vehicle frame. Give ``velocity`` (global
@@ -46,11 +31,11 @@ class ImpactVehicleSpec(_Strict):
     """
 
     id: str
-    impact_centre: tuple[_Length, _Length]
-    heading: _Angle = 0.0
-    velocity: tuple[_Speed, _Speed] | None = None
-    speed: _Speed | None = None
-    yaw_rate: _AngularVelocity = 0.0
+    impact_centre: tuple[Length, Length]
+    heading: Angle = 0.0
+    velocity: tuple[Speed, Speed] | None = None
+    speed: Speed | None = None
+    yaw_rate: AngularVelocity = 0.0
 
     @model_validator(mode="after")
     def _one_velocity(self) -> ImpactVehicleSpec:
@@ -65,14 +50,14 @@ class ImpactVehicleSpec(_Strict):
         return (self.speed * math.cos(self.heading), self.speed * math.sin(self.heading))
 
 
-class ImpactSection(_Strict):
+class ImpactSection(Strict):
     """The ``[impact]`` table: two vehicles and the collision parameters."""
 
     vehicles: Annotated[list[ImpactVehicleSpec], Field(min_length=2, max_length=2)]
-    crush_plane_angle: _Angle
-    restitution: _Number
-    impulse_ratio: _Number | None = None
-    impulse_ratio_fraction: _Number | None = None
+    crush_plane_angle: Angle
+    restitution: Number
+    impulse_ratio: Number | None = None
+    impulse_ratio_fraction: Number | None = None
 
     @field_validator("restitution")
     @classmethod

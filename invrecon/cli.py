@@ -185,6 +185,10 @@ from invrecon.cli_crush import crush, fit_crush  # noqa: E402
 app.command("crush")(crush)
 app.command("fit-crush")(fit_crush)
 
+from invrecon.cli_solve import solve  # noqa: E402
+
+app.command("solve")(solve)
+
 
 def main() -> None:
     """Entry point of the ``invrecon`` script."""

@@ -30,7 +30,7 @@ def crush(
 
     spec = read_case(case)
     if not (math.isfinite(restitution) and 0.0 <= restitution <= 1.0):
-        raise fail(f"--restitution = {restitution}: must lie in [0, 1]")
+        raise fail(f"--restitution = {restitution}: must lie in (0, 1)")
     if not any(v.crush is not None for v in spec.vehicles):
         raise fail(f"{case}: vehicles[*].crush: no vehicle has crush evidence")
     try:
@@ -58,7 +58,7 @@ def crush(
         print_json(payload)
         return
     table = Table(title=f"CRASH3 damage analysis: {spec.name or case.name}")
-    columns = ("vehicle", "energy [ft*lb]", "EES [mph]", "ECF", "gamma", "delta-V [mph]", "PDOF")
+    columns = ("vehicle", "energy (ft*lb)", "EES (mph)", "ECF", "gamma", "delta-V (mph)", "PDOF")
     for column in columns:
         table.add_column(column, justify="right")
     for r in results:
@@ -155,7 +155,7 @@ def fit_crush(
         return
     stderr.print(f"{len(data.rejected)} rows rejected (see --json for the reasons)", markup=False)
     table = Table(title=f"Crush coefficients ({intercept} intercept): {tests.name}")
-    columns = ("vehicle", "tests", "b0 [mph]", "b1 [mph/in]", "A [lb/in]", "B [lb/in^2]", "G [lb]")
+    columns = ("vehicle", "tests", "b0 (mph)", "b1 (mph/in)", "A (lb/in)", "B (lb/in^2)", "G (lb)")
     for column in (*columns, "corr(A,B)"):
         table.add_column(column, justify="right")
     for f in fits:

@@ -67,11 +67,11 @@ def impact(case: CaseArgument, json_output: JsonOption = False, plot: PlotOption
     table = Table(title=f"Planar impact: {spec.name or case.name}")
     columns = (
         "vehicle",
-        "speed after [mph]",
-        "yaw rate after [deg/s]",
-        "delta-V [mph]",
-        "long, lat [mph]",
-        "PDOF [deg]",
+        "speed after (mph)",
+        "yaw rate after (deg/s)",
+        "delta-V (mph)",
+        "long, lat (mph)",
+        "PDOF (deg)",
         "clock",
     )
     for column in columns:
@@ -167,8 +167,8 @@ def plot_impact(
     )
     ax.set_aspect("equal")
     ax.invert_yaxis()
-    ax.set_xlabel("x (east) [ft]")
-    ax.set_ylabel("y (south) [ft]")
+    ax.set_xlabel("x, east (ft)")
+    ax.set_ylabel("y, south (ft)")
     ax.set_title(spec.name or "planar impact")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize="small")

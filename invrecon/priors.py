@@ -4,6 +4,9 @@
 categories 1 to 9 of SAE 870045 Table 1), each with a log-normal spread of a common scale factor.
 ``priors/pole_stiffness.csv``: linear crush stiffness against rigid poles and walls (seed 000,
 section 5). ``priors/crush_stiffness.md`` gives the sources and the reasoning behind each spread.
+``priors/friction.csv``, ``priors/impact.csv``, ``priors/yaw_inertia.csv``: the priors of the inverse
+problem (tire-road friction by surface, restitution and impulse ratio, yaw inertia from weight and
+class); ``priors/inverse.md`` gives their sources.
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ from pathlib import Path
 import jax
 import jax.numpy as jnp
 
-from invrecon.units import FOOT, INCH, POUND_FORCE
+from invrecon.units import FOOT, INCH, POUND_FORCE, STANDARD_GRAVITY
 
 PRIORS_DIR = Path(__file__).resolve().parents[1] / "priors"
 """The folder of prior data files."""
@@ -166,3 +169,78 @@ def pole_stiffness_prior(name: str) -> PoleStiffnessPrior:
     if name not in table:
         raise ValueError(f"pole stiffness {name!r} is unknown; known: {', '.join(sorted(table))}")
     return table[name]
+
+
+@dataclass(frozen=True)
+class BoundedNormal:
+    """A normal prior N(mean, sd^2) on a quantity that the search keeps inside [lower, upper] (SI)."""
+
+    mean: float
+    sd: float
+    lower: float
+    upper: float
+    source: str
+
+
+@cache
+def _bounded_table(name: str, key: str) -> dict[str, BoundedNormal]:
+    return {
+        row[key].strip(): BoundedNormal(
+            float(row["mean"]), float(row["sd"]), float(row["lower"]), float(row["upper"]), row["source"]
+        )
+        for row in _rows(name)
+    }
+
+
+def friction_prior(surface: str) -> BoundedNormal:
+    """Tire-road friction prior [-] of a surface in ``priors/friction.csv`` (``asphalt_dry``, ...).
+
+    Raises
+    ------
+    ValueError
+        For a surface the file does not list; the message lists those it does.
+    """
+    table = _bounded_table("friction.csv", "surface")
+    if surface not in table:
+        raise ValueError(f"surface {surface!r} is unknown; known surfaces: {', '.join(sorted(table))}")
+    return table[surface]
+
+
+def impact_parameter_prior(parameter: str) -> BoundedNormal:
+    """Prior of a collision parameter in ``priors/impact.csv`` (``restitution``, ``impulse_ratio_fraction``,
+    ``impulse_ratio``, ``impact_offset`` [m], ``wheel_drag``)."""
+    table = _bounded_table("impact.csv", "parameter")
+    if parameter not in table:
+        raise ValueError(f"no prior for {parameter!r}; priors/impact.csv has {', '.join(sorted(table))}")
+    return table[parameter]
+
+
+def yaw_inertia_prior(weight: float, vehicle_class: str | None = None) -> tuple[LogNormal, str]:
+    """Yaw inertia prior [kg m^2] from the weight [N] and, optionally, the CRASH3 class.
+
+    With a class (``"crash3:1"`` .. ``"crash3:7"``), I = m k^2 with the class default k^2 (SAE 870045
+    Table 2); otherwise k from seed 000's Figure 20 regression on weight (3 ft at 1800 lb to 4.8 ft at
+    4500 lb, linear, clamped). Returns the log-normal prior and its source.
+
+    Raises
+    ------
+    ValueError
+        For an unknown class, or a weight that is not positive.
+    """
+    if not weight > 0.0:
+        raise ValueError(f"weight = {weight:g} N: a weight must be positive")
+    rows = _rows("yaw_inertia.csv")
+    mass = weight / STANDARD_GRAVITY
+    if vehicle_class is not None:
+        for row in rows:
+            if row["kind"] == "class" and row["key"] == vehicle_class.strip().lower():
+                k2 = float(row["rsq_in2"]) * INCH**2
+                return LogNormal(mass * k2, float(row["sigma_log"])), row["source"]
+        known = [row["key"] for row in rows if row["kind"] == "class"]
+        raise ValueError(f"class {vehicle_class!r} has no default RSQ; known: {', '.join(known)}")
+    low, high = (row for row in rows if row["kind"] == "weight")
+    w_lb = weight / POUND_FORCE
+    w0, w1 = float(low["weight_lb"]), float(high["weight_lb"])
+    t = min(1.0, max(0.0, (w_lb - w0) / (w1 - w0)))
+    k = (float(low["k_ft"]) + t * (float(high["k_ft"]) - float(low["k_ft"]))) * FOOT
+    return LogNormal(mass * k**2, float(low["sigma_log"])), low["source"]

@@ -1,0 +1,188 @@
+"""The ``[solve]`` section and ``[[edr]]`` evidence of a case file (issue 5, the inverse reconstruction).
+
+``[solve]`` says which quantities are unknown (each vehicle's impact speed and, where asked, the
+approach directions, restitution, impulse ratio, impact-centre offset, friction, masses, yaw inertias,
+crush stiffness scales and post-impact wheel drag), where each vehicle's CG was at impact, and the
+priors that override those of ``priors/``. ``[[edr]]`` holds event-data-recorder readings (pre-crash
+speed, delta-V) with their standard deviations. docs/case-files.md ("The inverse problem") documents
+every field; :mod:`invrecon.inverse` builds the problem from them.
+
+The tables follow case.py's conventions (unknown keys are errors, values frozen, quantities through
+:func:`invrecon.units.to_si`); they do not import case.py, which imports this module.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Annotated, Literal
+
+from annotated_types import Ge, Gt, Le
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, field_validator, model_validator
+
+from invrecon.units import to_si
+
+
+def _si(kind: str):
+    return BeforeValidator(lambda value: to_si(value, kind))
+
+
+_Length = Annotated[float, _si("length")]
+_Speed = Annotated[float, _si("speed")]
+_PositiveSpeed = Annotated[float, _si("speed"), Gt(0.0)]
+
+UNKNOWN_KINDS = {
+    "speed": "each vehicle's speed along its approach direction just before the impact [m/s]",
+    "direction": "each vehicle's approach direction (of its velocity), clockwise from x [rad]",
+    "restitution": "the coefficient of restitution e [-]",
+    "impulse_ratio_fraction": "the impulse ratio as a fraction of the critical ratio mu / mu0 [-]",
+    "impulse_ratio": "the impulse ratio mu = P_t / P_n [-]",
+    "impact_offset": "a shift of the impact centre along the crush plane [m]",
+    "friction": "the scene's tire-road friction [-]",
+    "mass": "a vehicle's mass [kg]",
+    "yaw_inertia": "a vehicle's yaw moment of inertia [kg m^2]",
+    "stiffness": "a vehicle's crush stiffness scale k on A, B and G [-]",
+    "wheel_drag": "drag added to each of a vehicle's wheels that is not locked [-]",
+}
+"""The kinds of unknown a ``[solve]`` section may name; per-vehicle kinds take ``.<vehicle id>``."""
+
+PER_VEHICLE_KINDS = ("speed", "direction", "mass", "yaw_inertia", "stiffness", "wheel_drag")
+
+_NAME = re.compile(r"^(?P<kind>[a-z_]+)(\.(?P<vehicle>[A-Za-z0-9_.-]+))?$")
+
+
+def parse_unknown_name(name: str) -> tuple[str, str | None]:
+    """Split ``"speed.accord"`` into ``("speed", "accord")``; raise ValueError naming the rule."""
+    match = _NAME.match(name)
+    kind = match.group("kind") if match else None
+    if kind not in UNKNOWN_KINDS:
+        raise ValueError(
+            f"{name!r} is not an unknown invrecon knows; use one of "
+            + ", ".join(f"{k}.<vehicle id>" if k in PER_VEHICLE_KINDS else k for k in UNKNOWN_KINDS)
+        )
+    vehicle = match.group("vehicle")
+    if (kind in PER_VEHICLE_KINDS) != (vehicle is not None):
+        rule = "names a vehicle: write" if kind in PER_VEHICLE_KINDS else "is one for the collision: write"
+        example = f"{kind}.<vehicle id>" if kind in PER_VEHICLE_KINDS else kind
+        raise ValueError(f"{name!r}: {kind} {rule} {example}")
+    return kind, vehicle
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
+
+
+class PriorSpec(_Strict):
+    """A prior that overrides the default of an unknown.
+
+    Give ``mean`` and ``sd`` (normal), or ``median`` and ``sigma_log`` (log-normal), or neither
+    (flat between the bounds). Values are SI (or strings with units of the unknown's kind, read by
+    the problem builder). ``lower`` and ``upper`` bound the search; ``source`` says where the prior
+    comes from.
+    """
+
+    mean: float | str | None = None
+    sd: float | str | None = None
+    median: float | str | None = None
+    sigma_log: Annotated[float, Gt(0.0)] | None = None
+    lower: float | str | None = None
+    upper: float | str | None = None
+    source: str = "given in the case file"
+
+    @model_validator(mode="after")
+    def _one_form(self) -> PriorSpec:
+        normal = self.mean is not None or self.sd is not None
+        lognormal = self.median is not None or self.sigma_log is not None
+        if normal and lognormal:
+            raise ValueError("give mean and sd (normal) or median and sigma_log (log-normal), not both")
+        if normal and (self.mean is None or self.sd is None):
+            raise ValueError("a normal prior needs both mean and sd")
+        if lognormal and (self.median is None or self.sigma_log is None):
+            raise ValueError("a log-normal prior needs both median and sigma_log")
+        return self
+
+
+class SolveVehicleSpec(_Strict):
+    """Where one vehicle's CG was at impact (its heading is ``[impact]``'s), and its speed bounds."""
+
+    id: str
+    x: _Length = 0.0
+    y: _Length = 0.0
+    speed_bounds: tuple[_PositiveSpeed, _PositiveSpeed] = (to_si("1 mph", "speed"), to_si("150 mph", "speed"))
+
+    @field_validator("speed_bounds")
+    @classmethod
+    def _ordered(cls, value: tuple[float, float]) -> tuple[float, float]:
+        if not value[0] < value[1]:
+            raise ValueError(f"lower bound {value[0]:.4g} m/s is not below the upper {value[1]:.4g} m/s")
+        return value
+
+
+class SolveSection(_Strict):
+    """The ``[solve]`` table: the unknowns, the impact positions, the priors and the error models.
+
+    ``truth`` (synthetic cases only) records the values the evidence was simulated from, by unknown
+    name, so that tests and readers can compare; the solve never reads it.
+    """
+
+    unknowns: Annotated[list[str], Field(min_length=1)]
+    vehicles: Annotated[list[SolveVehicleSpec], Field(min_length=2, max_length=2)]
+    priors: dict[str, PriorSpec] = {}
+    surface: str | None = None
+    crush_energy_sd: Annotated[float, Gt(0.0), Le(2.0)] = 0.15
+    starts: Annotated[int, Ge(1), Le(64)] = 3
+    max_iterations: Annotated[int, Ge(5), Le(1000)] = 60
+    truth: dict[str, float | str] = {}
+
+    @field_validator("unknowns")
+    @classmethod
+    def _known_names(cls, names: list[str]) -> list[str]:
+        problems = []
+        for index, name in enumerate(names):
+            try:
+                parse_unknown_name(name)
+            except ValueError as err:
+                problems.append(f"[{index}] {err}")
+        if len(set(names)) != len(names):
+            problems.append("a name is listed twice")
+        if problems:
+            raise ValueError("; ".join(problems))
+        return names
+
+    @field_validator("priors", "truth")
+    @classmethod
+    def _prior_names(cls, priors: dict) -> dict:
+        for name in priors:
+            try:
+                parse_unknown_name(name)
+            except ValueError as err:
+                raise ValueError(f"priors.{name}: {err}") from None
+        return priors
+
+    @model_validator(mode="after")
+    def _two_vehicles(self) -> SolveSection:
+        if self.vehicles[0].id == self.vehicles[1].id:
+            raise ValueError(f"vehicles: both entries name {self.vehicles[0].id!r}; name two")
+        return self
+
+
+class EdrRecord(_Strict):
+    """One event-data-recorder reading: pre-crash speed and/or delta-V, each with its error.
+
+    ``speed`` is taken as the speed at impact (the last pre-crash sample); ``delta_v`` is the
+    recorded change of the longitudinal velocity (signed, negative when the vehicle slows, as the
+    recorders report it) or, with ``delta_v_component = "magnitude"``, of the whole velocity.
+    """
+
+    vehicle: str
+    speed: _Speed | None = None
+    speed_sd: _PositiveSpeed = to_si("1.5 mph", "speed")
+    delta_v: _Speed | None = None
+    delta_v_sd: _PositiveSpeed = to_si("2 mph", "speed")
+    delta_v_component: Literal["longitudinal", "magnitude"] = "longitudinal"
+    source: str = ""
+
+    @model_validator(mode="after")
+    def _something(self) -> EdrRecord:
+        if self.speed is None and self.delta_v is None:
+            raise ValueError("give speed, delta_v or both: the record holds no reading")
+        return self

@@ -1,0 +1,30 @@
+"""The inverse reconstruction: from scene evidence to impact speeds with uncertainty (issue 5).
+
+:func:`build_problem` turns a case with ``[solve]`` and ``[impact]`` sections into a :class:`Problem`
+(named unknowns with bounds and priors, the forward chain, weighted residuals); :func:`solve_problem`
+reconstructs it with optax + Levenberg-Marquardt or the closed-form crash3 estimate and
+returns a :class:`Result` with 95 % Laplace intervals and diagnostics. See docs/inverse.md.
+"""
+
+from invrecon.inverse.crash3 import Crash3Estimate, crash3_estimate
+from invrecon.inverse.problem import Problem, Unknown, build_problem, predict, residuals
+from invrecon.inverse.result import METHODS, Estimate, Result, VehicleResult, solve_problem
+from invrecon.inverse.solvers import least_squares, least_squares_batch, multi_start
+
+__all__ = [
+    "METHODS",
+    "Crash3Estimate",
+    "Estimate",
+    "Problem",
+    "Result",
+    "Unknown",
+    "VehicleResult",
+    "build_problem",
+    "crash3_estimate",
+    "least_squares",
+    "least_squares_batch",
+    "multi_start",
+    "predict",
+    "residuals",
+    "solve_problem",
+]

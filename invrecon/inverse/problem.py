@@ -1,0 +1,617 @@
+"""The inverse problem of a case: named unknowns with bounds and priors, the forward chain, residuals.
+
+The forward chain (DESIGN.md): unknowns theta -> planar impact mechanics (Brach; seed 002 Appendix A)
+-> each vehicle's separation state -> trajectory to rest (:func:`rest_state_fast`, forward-mode
+differentiable) -> rest residuals; the normal (crush) energy loss of the impact against the CRASH3
+crush energy of the measured profiles (seed 001, eqs. 2 to 5, 34) -> energy residual; event-data-
+recorder readings -> their residuals; priors -> prior residuals. Each residual is weighted by its
+standard deviation, so the negative log posterior is ``0.5 * sum(r^2)`` (the Gaussian and log-normal
+priors are residuals too; a flat prior adds a constant inside its bounds).
+
+Everything here is a pure function of three arguments: a static :class:`Structure` (which unknowns,
+the integration settings: hashable, it fixes the compiled code), the :class:`Known` pytree (the case's
+fixed inputs) and the :class:`Evidence` pytree (measurements, their standard deviations and the prior
+centres), so that the solvers can ``vmap`` over evidence sets and starting points.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+from jax import Array
+
+from invrecon.case import Case
+from invrecon.case_crush import analyse_vehicle
+from invrecon.case_impact import planar_impact_inputs
+from invrecon.case_solve import parse_unknown_name
+from invrecon.models.impact import ImpactVehicle, PlanarImpact, _unrotate, planar_impact
+from invrecon.models.trajectory import PlanarState, Scene, Settings, rest_state_fast
+from invrecon.priors import friction_prior, impact_parameter_prior, yaw_inertia_prior
+from invrecon.simulation import scene_from_case, settings_from_case
+from invrecon.units import STANDARD_GRAVITY, to_si
+from invrecon.vehicle import Vehicle, WheelConditions, pytree
+
+SPEED_KIND = "speed"
+
+LARGE_RESIDUAL = 4.0
+"""A weighted residual beyond this many standard deviations marks evidence the model does not fit."""
+
+_UNIT_KIND = {
+    "speed": "speed",
+    "direction": "angle",
+    "impact_offset": "length",
+    "mass": "mass",
+    "yaw_inertia": "yaw_inertia",
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class Unknown:
+    """One unknown: its name, bounds [SI], prior and where the prior comes from.
+
+    ``prior`` is ``"flat"`` (uniform inside the bounds), ``"normal"`` (``centre`` = mean, ``spread``
+    = sd) or ``"lognormal"`` (``centre`` = median, ``spread`` = sigma of the log). ``start`` is the
+    default starting value; ``scale`` a typical size of its uncertainty, used to scale the search.
+    """
+
+    name: str
+    kind: str
+    vehicle: int
+    start: float
+    lower: float
+    upper: float
+    prior: str
+    centre: float
+    spread: float
+    source: str
+
+    @property
+    def scale(self) -> float:
+        """Typical size [SI] of the unknown's uncertainty: the prior's sd, or a tenth of its range."""
+        if self.prior == "normal":
+            return self.spread
+        if self.prior == "lognormal":
+            return self.centre * self.spread
+        return max(abs(self.start), 0.1 * (self.upper - self.lower)) * 0.1
+
+
+@dataclasses.dataclass(frozen=True)
+class Structure:
+    """The static part of a problem: which quantity each entry of theta sets, and the settings."""
+
+    slots: tuple[tuple[str, int], ...]
+    settings: Settings
+    impulse_kind: str
+
+
+@pytree
+class Known:
+    """The fixed inputs of the forward chain (SI); per-vehicle leaves have a leading axis of 2."""
+
+    vehicles: Vehicle
+    wheels: WheelConditions
+    not_locked: Array
+    scene: Scene
+    impact_centre: Array
+    heading: Array
+    yaw_rate: Array
+    position: Array
+    crush_plane_angle: Array
+    speed: Array
+    direction: Array
+    restitution: Array
+    impulse: Array
+    impact_offset: Array
+    friction: Array
+    mass: Array
+    yaw_inertia: Array
+    stiffness: Array
+    wheel_drag: Array
+
+
+@pytree
+class Evidence:
+    """Measurements with their standard deviations, and the prior centres (SI).
+
+    A ``*_weight`` of 0 switches a residual off (evidence the case does not give).
+    """
+
+    rest: Array
+    rest_sd: Array
+    rest_weight: Array
+    crush_energy: Array
+    crush_sd: Array
+    crush_weight: Array
+    edr_speed: Array
+    edr_speed_sd: Array
+    edr_speed_weight: Array
+    edr_delta_v: Array
+    edr_delta_v_sd: Array
+    edr_delta_v_weight: Array
+    edr_longitudinal: Array
+    prior_centre: Array
+    prior_spread: Array
+    prior_weight: Array
+    prior_log: Array
+
+
+class Prediction(NamedTuple):
+    """What the forward chain predicts for one theta."""
+
+    impact: PlanarImpact
+    separation: PlanarState
+    rest: Array
+    stopped: Array
+    stiffness: Array
+    speed: Array
+
+
+def parameters(structure: Structure, known: Known, theta: Array) -> dict[str, Array]:
+    """The collision and vehicle parameters with theta's entries put in their slots."""
+    names = ("speed", "direction", "restitution", "impulse", "impact_offset", "friction")
+    names += ("mass", "yaw_inertia", "stiffness", "wheel_drag")
+    values = {name: jnp.asarray(getattr(known, name), dtype=float) for name in names}
+    for index, (kind, vehicle) in enumerate(structure.slots):
+        key = "impulse" if kind in ("impulse_ratio", "impulse_ratio_fraction") else kind
+        if vehicle >= 0:
+            values[key] = values[key].at[vehicle].set(theta[index])
+        else:
+            values[key] = theta[index]
+    return values
+
+
+def impact_at(structure: Structure, known: Known, theta: Array) -> tuple[dict[str, Array], PlanarImpact]:
+    """The parameters at theta and the planar impact they give (the first link of the chain)."""
+    p = parameters(structure, known, theta)
+    tangent = jnp.stack([-jnp.sin(known.crush_plane_angle), jnp.cos(known.crush_plane_angle)])
+    shift = p["impact_offset"] * tangent
+    velocity = p["speed"][:, None] * jnp.stack([jnp.cos(p["direction"]), jnp.sin(p["direction"])], -1)
+    impact_vehicles = []
+    for i in range(2):
+        impact_vehicles.append(
+            ImpactVehicle(
+                mass=p["mass"][i],
+                yaw_inertia=p["yaw_inertia"][i],
+                impact_centre=known.impact_centre[i] + _unrotate(known.heading[i], shift),
+                heading=known.heading[i],
+                velocity=velocity[i],
+                yaw_rate=known.yaw_rate[i],
+            )
+        )
+    ratio = (
+        {"impulse_ratio_fraction": p["impulse"]}
+        if structure.impulse_kind == "fraction"
+        else {"impulse_ratio": p["impulse"]}
+    )
+    impact = planar_impact(
+        impact_vehicles[0], impact_vehicles[1], known.crush_plane_angle, p["restitution"], **ratio
+    )
+    return p, impact
+
+
+def predict(structure: Structure, known: Known, theta: Array) -> Prediction:
+    """The forward chain: impact, separation states, rest states and the crush energy at theta.
+
+    Parameters
+    ----------
+    structure : the static slots and settings.
+    known : the fixed inputs.
+    theta : [SI] the unknowns, in the order of ``structure.slots``.
+
+    Returns
+    -------
+    :class:`Prediction`: the planar impact result, the separation states (leading axis 2), the rest
+    ``(x [m], y [m], heading [rad, continuous])`` of each vehicle (2, 3), whether each stopped, and
+    the stiffness scale of each vehicle's crush profile [-] (2,), and the impact speeds [m/s] (2,).
+    """
+    p, impact = impact_at(structure, known, theta)
+    separation = PlanarState(
+        x=known.position[:, 0],
+        y=known.position[:, 1],
+        heading=known.heading,
+        velocity_x=impact.post_velocity[:, 0],
+        velocity_y=impact.post_velocity[:, 1],
+        yaw_rate=impact.post_yaw_rate,
+    )
+    vehicles = dataclasses.replace(known.vehicles, mass=p["mass"], yaw_inertia=p["yaw_inertia"])
+    wheels = dataclasses.replace(
+        known.wheels, drag=known.wheels.drag + p["wheel_drag"][:, None] * known.not_locked
+    )
+    scene = dataclasses.replace(known.scene, friction=p["friction"])
+
+    def one(vehicle, wheel, initial):
+        return rest_state_fast(vehicle, wheel, scene, initial, structure.settings)
+
+    rest = jax.vmap(one)(vehicles, wheels, separation)
+    rest_array = jnp.stack([rest.state.x, rest.state.y, rest.state.heading], axis=-1)
+    return Prediction(impact, separation, rest_array, rest.stopped, p["stiffness"], p["speed"])
+
+
+def residuals_from_prediction(
+    structure: Structure, evidence: Evidence, theta: Array, prediction: Prediction
+) -> Array:
+    """The weighted residual vector (see :func:`residual_names` for the order)."""
+    rest = prediction.rest
+    difference = rest - evidence.rest
+    # A scene shows the final orientation, not the number of turns: 2 sin(d/2) is smooth, ~d for
+    # small d, and its square 2 (1 - cos d) has period 2 pi.
+    heading = 2.0 * jnp.sin(0.5 * difference[:, 2])
+    rest_r = jnp.stack([difference[:, 0], difference[:, 1], heading], -1) / evidence.rest_sd
+    rest_r = rest_r * evidence.rest_weight[:, None]
+
+    crush_model = jnp.sum(prediction.stiffness * evidence.crush_energy)
+    crush_r = (prediction.impact.energy_loss_normal - crush_model) / evidence.crush_sd * evidence.crush_weight
+
+    impact_speed = prediction.speed
+    speed_r = (impact_speed - evidence.edr_speed) / evidence.edr_speed_sd * evidence.edr_speed_weight
+    longitudinal = prediction.impact.delta_v_components[:, 0]
+    recorded = evidence.edr_longitudinal * longitudinal + (1.0 - evidence.edr_longitudinal) * (
+        prediction.impact.delta_v
+    )
+    dv_r = (recorded - evidence.edr_delta_v) / evidence.edr_delta_v_sd * evidence.edr_delta_v_weight
+
+    log_theta = jnp.log(jnp.where(evidence.prior_log > 0, jnp.maximum(theta, 1e-300), 1.0))
+    log_centre = jnp.log(jnp.where(evidence.prior_log > 0, evidence.prior_centre, 1.0))
+    prior_r = jnp.where(
+        evidence.prior_log > 0,
+        (log_theta - log_centre) / evidence.prior_spread,
+        (theta - evidence.prior_centre) / evidence.prior_spread,
+    )
+    prior_r = prior_r * evidence.prior_weight
+    return jnp.concatenate([rest_r.reshape(-1), crush_r[None], speed_r, dv_r, prior_r])
+
+
+def residuals(structure: Structure, known: Known, evidence: Evidence, theta: Array) -> Array:
+    """The weighted residuals r(theta); the negative log posterior is 0.5 * sum(r^2) + const."""
+    return residuals_from_prediction(structure, evidence, theta, predict(structure, known, theta))
+
+
+def residual_names(vehicle_ids: tuple[str, str], unknown_names: tuple[str, ...]) -> list[str]:
+    """Names of the entries of :func:`residuals`, in order."""
+    names = [f"rest.{v}.{c}" for v in vehicle_ids for c in ("x", "y", "heading")]
+    names.append("crush_energy")
+    names += [f"edr.{v}.speed" for v in vehicle_ids] + [f"edr.{v}.delta_v" for v in vehicle_ids]
+    names += [f"prior.{name}" for name in unknown_names]
+    return names
+
+
+# --------------------------------------------------------------------------------------------------
+# Building a problem from a case
+
+
+@dataclasses.dataclass(frozen=True)
+class Problem:
+    """A case's inverse problem: unknowns, the static structure, the known inputs and the evidence."""
+
+    case: Case
+    vehicle_ids: tuple[str, str]
+    unknowns: tuple[Unknown, ...]
+    structure: Structure
+    known: Known
+    evidence: Evidence
+    crush_available: bool
+    notes: tuple[str, ...]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The unknowns' names, in the order of theta."""
+        return tuple(u.name for u in self.unknowns)
+
+    @property
+    def lower(self) -> Array:
+        return jnp.array([u.lower for u in self.unknowns])
+
+    @property
+    def upper(self) -> Array:
+        return jnp.array([u.upper for u in self.unknowns])
+
+    @property
+    def scale(self) -> Array:
+        return jnp.array([u.scale for u in self.unknowns])
+
+    @property
+    def start(self) -> Array:
+        return jnp.array([u.start for u in self.unknowns])
+
+    def residual_names(self) -> list[str]:
+        """Names of the residual entries."""
+        return residual_names(self.vehicle_ids, self.names)
+
+    def index(self, name: str) -> int:
+        """Position of an unknown in theta."""
+        return self.names.index(name)
+
+
+def _quantity(value, kind: str, field: str) -> float:
+    if isinstance(value, str):
+        try:
+            return to_si(value, _UNIT_KIND.get(kind, "dimensionless"))
+        except ValueError as err:
+            raise ValueError(f"{field} = {value!r}: {err}") from None
+    return float(value)
+
+
+def build_problem(case: Case, settings: Settings | None = None) -> Problem:
+    """The inverse problem of a case with ``[solve]`` and ``[impact]`` sections.
+
+    Raises
+    ------
+    ValueError
+        When the case lacks ``[solve]`` or ``[impact]``, names vehicles that do not match, asks for
+        an unknown that does not apply, or gives no evidence that could determine the speeds (no
+        rest position, no crush profile pair and no event-data-recorder speed); each message names
+        the field.
+    """
+    solve = case.solve
+    if solve is None:
+        raise ValueError("solve: the case has no [solve] section; it names the unknowns (docs/case-files.md)")
+    if case.impact is None:
+        raise ValueError("impact: the case has no [impact] section; the solve needs the impact configuration")
+    impact_ids = tuple(v.id for v in case.impact.vehicles)
+    solve_ids = tuple(v.id for v in solve.vehicles)
+    if set(solve_ids) != set(impact_ids):
+        raise ValueError(
+            f"solve.vehicles: ids {', '.join(solve_ids)} do not match impact.vehicles "
+            f"({', '.join(impact_ids)}); give the impact position of each impacting vehicle"
+        )
+    vehicle1, vehicle2, keywords = planar_impact_inputs(case)
+    specs = [case.vehicle(i) for i in impact_ids]
+    positions = {v.id: (v.x, v.y) for v in solve.vehicles}
+    bounds = {v.id: v.speed_bounds for v in solve.vehicles}
+    impulse_kind = "fraction" if "impulse_ratio_fraction" in keywords else "ratio"
+    impulse_value = keywords.get("impulse_ratio_fraction", keywords.get("impulse_ratio"))
+    notes: list[str] = []
+
+    # evidence
+    rest = jnp.zeros((2, 3))
+    rest_sd = jnp.ones((2, 3))
+    rest_weight = jnp.zeros(2)
+    for i, spec in enumerate(specs):
+        if spec.rest is not None:
+            rest = rest.at[i].set(jnp.array([spec.rest.x, spec.rest.y, spec.rest.heading]))
+            rest_sd = rest_sd.at[i].set(jnp.array([spec.rest.x_sd, spec.rest.y_sd, spec.rest.heading_sd]))
+            rest_weight = rest_weight.at[i].set(1.0)
+    with_crush = [spec.crush is not None for spec in specs]
+    crush_energy = jnp.zeros(2)
+    crush_available = all(with_crush)
+    if crush_available:
+        fields = [f"vehicles[{case.vehicles.index(spec)}]" for spec in specs]
+        crush_energy = jnp.array([analyse_vehicle(s, f).energy for s, f in zip(specs, fields, strict=True)])
+    elif any(with_crush):
+        notes.append(
+            "crush energy not used: only one impacting vehicle has a crush profile, and the impact's "
+            "normal energy loss is the two vehicles' crush together"
+        )
+    crush_sd = solve.crush_energy_sd * jnp.maximum(jnp.sum(crush_energy), 1.0)
+    edr = {
+        name: jnp.zeros(2) for name in ("speed", "speed_sd", "speed_w", "dv", "dv_sd", "dv_w", "longitudinal")
+    }
+    edr["speed_sd"] = jnp.ones(2)
+    edr["dv_sd"] = jnp.ones(2)
+    for index, record in enumerate(case.edr):
+        if record.vehicle not in impact_ids:
+            raise ValueError(
+                f"edr[{index}].vehicle = {record.vehicle!r}: not one of the impacting vehicles "
+                f"({', '.join(impact_ids)})"
+            )
+        i = impact_ids.index(record.vehicle)
+        if record.speed is not None:
+            edr["speed"] = edr["speed"].at[i].set(abs(record.speed))
+            edr["speed_sd"] = edr["speed_sd"].at[i].set(record.speed_sd)
+            edr["speed_w"] = edr["speed_w"].at[i].set(1.0)
+        if record.delta_v is not None:
+            edr["dv"] = edr["dv"].at[i].set(record.delta_v)
+            edr["dv_sd"] = edr["dv_sd"].at[i].set(record.delta_v_sd)
+            edr["dv_w"] = edr["dv_w"].at[i].set(1.0)
+            edr["longitudinal"] = (
+                edr["longitudinal"].at[i].set(1.0 if record.delta_v_component == "longitudinal" else 0.0)
+            )
+    if float(jnp.sum(rest_weight)) == 0 and not crush_available and float(jnp.sum(edr["speed_w"])) == 0:
+        raise ValueError(
+            "solve: the case gives no evidence that determines the impact speeds: no rest position "
+            "([vehicles.rest]), no crush profiles on both vehicles ([vehicles.crush]) and no "
+            "event-data-recorder speed ([[edr]]); add evidence, or the answer would be the priors alone"
+        )
+
+    # known inputs
+    masses = jnp.array([spec.mass_kg for spec in specs])
+    inertias = jnp.array([spec.yaw_inertia for spec in specs])
+    velocities = [vehicle1.velocity, vehicle2.velocity]
+    speeds = jnp.array([float(jnp.linalg.norm(v)) for v in velocities])
+    directions = jnp.array([math.atan2(float(v[1]), float(v[0])) for v in velocities])
+    vehicle_trees = [spec.to_vehicle() for spec in specs]
+    wheel_trees = [spec.to_wheel_conditions() for spec in specs]
+    stacked_vehicles = jax.tree_util.tree_map(lambda a, b: jnp.stack([a, b]), *vehicle_trees)
+    stacked_wheels = jax.tree_util.tree_map(lambda a, b: jnp.stack([a, b]), *wheel_trees)
+    known = Known(
+        vehicles=stacked_vehicles,
+        wheels=stacked_wheels,
+        not_locked=1.0 - stacked_wheels.locked,
+        scene=scene_from_case(case),
+        impact_centre=jnp.stack([vehicle1.impact_centre, vehicle2.impact_centre]),
+        heading=jnp.array([float(vehicle1.heading), float(vehicle2.heading)]),
+        yaw_rate=jnp.array([float(vehicle1.yaw_rate), float(vehicle2.yaw_rate)]),
+        position=jnp.array([positions[i] for i in impact_ids]),
+        crush_plane_angle=jnp.asarray(keywords["crush_plane_angle"]),
+        speed=speeds,
+        direction=directions,
+        restitution=jnp.asarray(keywords["restitution"]),
+        impulse=jnp.asarray(impulse_value),
+        impact_offset=jnp.asarray(0.0),
+        friction=jnp.asarray(case.scene.friction),
+        mass=masses,
+        yaw_inertia=inertias,
+        stiffness=jnp.ones(2),
+        wheel_drag=jnp.zeros(2),
+    )
+
+    # unknowns
+    unknowns = []
+    for index, name in enumerate(solve.unknowns):
+        kind, vehicle_id = parse_unknown_name(name)
+        field = f"solve.unknowns[{index}]"
+        vehicle = -1
+        if vehicle_id is not None:
+            if vehicle_id not in impact_ids:
+                raise ValueError(
+                    f"{field} = {name!r}: {vehicle_id!r} is not an impacting vehicle "
+                    f"({', '.join(impact_ids)})"
+                )
+            vehicle = impact_ids.index(vehicle_id)
+        if kind in ("impulse_ratio", "impulse_ratio_fraction") and (
+            (kind == "impulse_ratio_fraction") != (impulse_kind == "fraction")
+        ):
+            given = "impulse_ratio_fraction" if impulse_kind == "fraction" else "impulse_ratio"
+            raise ValueError(f"{field} = {name!r}: the [impact] section gives {given}; make that the unknown")
+        if kind == "stiffness" and not crush_available:
+            raise ValueError(
+                f"{field} = {name!r}: a crush stiffness is unknown only where both impacting vehicles "
+                "have crush profiles"
+            )
+        unknowns.append(_unknown(case, name, kind, vehicle, specs, known, bounds, solve.priors.get(name)))
+    if not any(u.kind == SPEED_KIND for u in unknowns):
+        raise ValueError("solve.unknowns: name at least one impact speed (speed.<vehicle id>)")
+    structure = Structure(
+        slots=tuple((u.kind, u.vehicle) for u in unknowns),
+        settings=settings if settings is not None else settings_from_case(case),
+        impulse_kind=impulse_kind,
+    )
+    weight = jnp.array([0.0 if u.prior == "flat" else 1.0 for u in unknowns])
+    evidence = Evidence(
+        rest=rest,
+        rest_sd=rest_sd,
+        rest_weight=rest_weight,
+        crush_energy=crush_energy,
+        crush_sd=jnp.asarray(crush_sd),
+        crush_weight=jnp.asarray(1.0 if crush_available else 0.0),
+        edr_speed=edr["speed"],
+        edr_speed_sd=edr["speed_sd"],
+        edr_speed_weight=edr["speed_w"],
+        edr_delta_v=edr["dv"],
+        edr_delta_v_sd=edr["dv_sd"],
+        edr_delta_v_weight=edr["dv_w"],
+        edr_longitudinal=edr["longitudinal"],
+        prior_centre=jnp.array([u.centre for u in unknowns]),
+        prior_spread=jnp.array([u.spread if u.prior != "flat" else 1.0 for u in unknowns]),
+        prior_weight=weight,
+        prior_log=jnp.array([1.0 if u.prior == "lognormal" else 0.0 for u in unknowns]),
+    )
+    return Problem(
+        case=case,
+        vehicle_ids=impact_ids,
+        unknowns=tuple(unknowns),
+        structure=structure,
+        known=known,
+        evidence=evidence,
+        crush_available=crush_available,
+        notes=tuple(notes),
+    )
+
+
+def _unknown(case, name, kind, vehicle, specs, known: Known, bounds, override) -> Unknown:
+    """The default bounds and prior of one unknown, with the case's override applied."""
+    field = f"solve.priors.{name}"
+    if kind == "speed":
+        lower, upper = bounds[specs[vehicle].id]
+        start = float(known.speed[vehicle])
+        default = ("flat", start, 1.0, lower, upper, "flat between solve.vehicles[].speed_bounds")
+    elif kind == "direction":
+        d = float(known.direction[vehicle])
+        default = (
+            "normal",
+            d,
+            math.radians(5.0),
+            d - math.radians(30),
+            d + math.radians(30),
+            "assumed: 5 deg",
+        )
+    elif kind in ("restitution", "impulse_ratio_fraction", "impulse_ratio", "impact_offset"):
+        p = impact_parameter_prior(kind)
+        default = ("normal", p.mean, p.sd, p.lower, p.upper, f"priors/impact.csv: {p.source}")
+    elif kind == "wheel_drag":
+        p = impact_parameter_prior("wheel_drag")
+        lowest = -float(jnp.min(jnp.where(known.not_locked[vehicle] > 0, known.wheels.drag[vehicle], 1.0)))
+        lower = max(p.lower, lowest)
+        default = ("normal", p.mean, p.sd, lower, p.upper, f"priors/impact.csv: {p.source}")
+    elif kind == "friction":
+        surface = case.solve.surface
+        if surface is not None:
+            try:
+                p = friction_prior(surface)
+            except ValueError as err:
+                raise ValueError(f"solve.surface = {surface!r}: {err}") from None
+            default = (
+                "normal",
+                p.mean,
+                p.sd,
+                p.lower,
+                p.upper,
+                f"priors/friction.csv ({surface}): {p.source}",
+            )
+        else:
+            mu = case.scene.friction
+            default = (
+                "normal",
+                mu,
+                0.07,
+                0.3 * mu,
+                min(2.0, 1.7 * mu),
+                "scene.friction with sd 0.07 (assumed)",
+            )
+    elif kind == "mass":
+        m = float(known.mass[vehicle])
+        default = (
+            "normal",
+            m,
+            0.05 * m,
+            0.6 * m,
+            1.6 * m,
+            "case mass with sd 5 % (occupants, cargo; assumed)",
+        )
+    elif kind == "yaw_inertia":
+        spec = specs[vehicle]
+        stiffness_class = spec.crush.stiffness_class if spec.crush is not None else None
+        vehicle_class = f"crash3:{stiffness_class}" if isinstance(stiffness_class, int) else stiffness_class
+        try:
+            prior, source = yaw_inertia_prior(spec.mass_kg * STANDARD_GRAVITY, vehicle_class)
+        except ValueError:
+            prior, source = yaw_inertia_prior(spec.mass_kg * STANDARD_GRAVITY)
+        m = prior.median
+        default = ("lognormal", m, prior.sigma_log, 0.4 * m, 2.5 * m, f"priors/yaw_inertia.csv: {source}")
+    elif kind == "stiffness":
+        spec = specs[vehicle]
+        sigma = 0.228
+        if spec.crush.stiffness_class is not None:
+            from invrecon.priors import crush_stiffness_prior
+
+            sigma = crush_stiffness_prior(spec.crush.stiffness_class, spec.crush.side).scale.sigma_log
+        default = ("lognormal", 1.0, sigma, 0.3, 3.0, "priors/crush_stiffness.csv: common scale of A, B, G")
+    else:  # pragma: no cover - parse_unknown_name admits only the kinds above
+        raise ValueError(f"{name}: unknown kind {kind}")
+    prior, centre, spread, lower, upper, source = default
+    start = centre if kind != "speed" else default[1]
+    if override is not None:
+        q = lambda value, part: _quantity(value, kind, f"{field}.{part}")  # noqa: E731
+        if override.mean is not None:
+            prior, centre, spread = "normal", q(override.mean, "mean"), q(override.sd, "sd")
+        elif override.median is not None:
+            prior, centre, spread = "lognormal", q(override.median, "median"), override.sigma_log
+        else:
+            prior = "flat"
+        lower = q(override.lower, "lower") if override.lower is not None else lower
+        upper = q(override.upper, "upper") if override.upper is not None else upper
+        source = override.source
+        if prior != "flat":
+            start = centre
+        if prior == "normal" and not spread > 0:
+            raise ValueError(f"{field}.sd = {spread:g}: a standard deviation must be positive")
+        if prior == "lognormal" and not centre > 0:
+            raise ValueError(f"{field}.median = {centre:g}: a log-normal median must be positive")
+    if not lower < upper:
+        raise ValueError(f"{field}: lower bound {lower:g} is not below the upper bound {upper:g}")
+    start = min(max(start, lower), upper)
+    return Unknown(name, kind, vehicle, start, lower, upper, prior, centre, spread, source)

@@ -1,0 +1,353 @@
+"""Solving a case: multi-start, Laplace intervals, derived quantities, diagnostics, the Result.
+
+The 95 % intervals come from the Laplace approximation at the optimum: the posterior covariance is
+the inverse of the Gauss-Newton Hessian ``J^T J`` of the weighted residuals (the priors are residuals,
+so their curvature is included), and a derived quantity ``g(theta)`` (delta-V, PDOF, EES, separation
+velocities) gets ``G Sigma G^T`` with ``G = dg/dtheta`` (the delta method). Directions of the scaled
+Hessian with almost no curvature are unknowns the evidence does not determine: they are named in the
+warnings. Weighted residuals beyond :data:`LARGE_RESIDUAL` standard deviations mark evidence the
+model cannot fit; the result then says so rather than give a confident number.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from invrecon.inverse.crash3 import Crash3Estimate, crash3_estimate
+from invrecon.inverse.problem import (
+    LARGE_RESIDUAL,
+    SPEED_KIND,
+    Problem,
+    impact_at,
+    predict,
+    residuals_from_prediction,
+)
+from invrecon.inverse.solvers import multi_start
+from invrecon.models.impact import clock_direction
+
+Z95 = 1.959963984540054
+"""Two-sided 95 % quantile of the standard normal."""
+
+UNDETERMINED_CURVATURE = 1e-2
+"""A scaled-Hessian eigenvalue below this (information below 1 % of a prior of the unknown's typical
+size) marks a combination of unknowns the evidence does not determine."""
+
+DISTINCT_BASIN = 0.05
+"""Two optima are distinct basins when an impact speed differs by more than this fraction."""
+
+METHODS = ("optax", "crash3")
+
+
+@dataclasses.dataclass(frozen=True)
+class Estimate:
+    """A value with its 95 % interval (SI); ``lo``/``hi`` are None where no interval exists."""
+
+    value: float
+    lo: float | None = None
+    hi: float | None = None
+
+    def as_dict(self, factor: float = 1.0) -> dict[str, float | None]:
+        scale = lambda v: None if v is None else float(v) * factor  # noqa: E731
+        return {"value": scale(self.value), "lo": scale(self.lo), "hi": scale(self.hi)}
+
+
+@dataclasses.dataclass(frozen=True)
+class VehicleResult:
+    """Per-vehicle reconstruction (SI; angles in rad)."""
+
+    vehicle_id: str
+    impact_speed: Estimate
+    delta_v: Estimate
+    delta_v_longitudinal: Estimate
+    delta_v_lateral: Estimate
+    pdof: Estimate
+    clock: int
+    ees: Estimate | None
+    separation_velocity: tuple[float, float]
+    separation_yaw_rate: float
+    rest_predicted: tuple[float, float, float] | None
+    rest_measured: tuple[float, float, float] | None
+
+
+@dataclasses.dataclass(frozen=True)
+class Result:
+    """The reconstruction of a case."""
+
+    method: str
+    converged: bool
+    message: str
+    objective: float
+    theta: np.ndarray
+    unknowns: dict[str, Estimate]
+    vehicles: dict[str, VehicleResult]
+    residuals: dict[str, float]
+    large_residuals: dict[str, float]
+    warnings: tuple[str, ...]
+    basins: tuple[tuple[float, tuple[float, ...]], ...]
+    crash3: Crash3Estimate | None
+    iterations: int
+    evaluations: int
+
+    @property
+    def fit_ok(self) -> bool:
+        """No weighted residual beyond :data:`LARGE_RESIDUAL`."""
+        return not self.large_residuals
+
+
+def _derived(problem: Problem):
+    """g(theta): per vehicle speed, |dv|, dv (long, lat), pdof, EES, separation (vx, vy, r)."""
+    structure, known, evidence = problem.structure, problem.known, problem.evidence
+
+    def g(theta):
+        p, impact = impact_at(structure, known, theta)
+        ees = jnp.sqrt(2.0 * p["stiffness"] * evidence.crush_energy / p["mass"] + 1e-18)
+        return jnp.concatenate(
+            [
+                p["speed"],
+                impact.delta_v,
+                impact.delta_v_components[:, 0],
+                impact.delta_v_components[:, 1],
+                impact.pdof,
+                ees,
+                impact.post_velocity[:, 0],
+                impact.post_velocity[:, 1],
+                impact.post_yaw_rate,
+            ]
+        )
+
+    return g
+
+
+_DERIVED = ("speed", "delta_v", "dv_long", "dv_lat", "pdof", "ees", "vx", "vy", "yaw_rate")
+
+
+def laplace_covariance(problem: Problem, jacobian: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    """Posterior covariance (J^T J)^-1 [SI^2] and the identifiability warnings."""
+    scale = np.asarray(problem.scale)
+    J = np.asarray(jacobian) * scale[None, :]
+    H = J.T @ J
+    w, V = np.linalg.eigh(H)
+    warnings = []
+    safe = np.where(w > 1e-14 * max(w.max(), 1e-300), w, np.inf)
+    cov = (V / safe) @ V.T * np.outer(scale, scale)
+    for value, vector in zip(w, V.T, strict=True):
+        if value < UNDETERMINED_CURVATURE:
+            involved = [problem.names[i] for i in np.argsort(-np.abs(vector)) if abs(vector[i]) > 0.3]
+            warnings.append(
+                "not identifiable: the evidence does not determine "
+                + " together with ".join(involved)
+                + f" (scaled Hessian eigenvalue {value:.2e}); add evidence or a prior"
+            )
+    sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    for i, unknown in enumerate(problem.unknowns):
+        if unknown.prior == "normal" and sd[i] > 0.9 * unknown.spread:
+            warnings.append(
+                f"{unknown.name}: determined by its prior ({unknown.source}), not by the evidence"
+            )
+    return cov, warnings
+
+
+def _estimates(values, cov, jacobian=None):
+    values = np.asarray(values)
+    cov = cov if jacobian is None else jacobian @ cov @ jacobian.T
+    sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    return [
+        Estimate(float(v), float(v - Z95 * s), float(v + Z95 * s)) for v, s in zip(values, sd, strict=True)
+    ]
+
+
+def solve_problem(problem: Problem, method: str = "optax") -> Result:
+    """Reconstruct a problem with ``method`` (``optax`` or ``crash3``).
+
+    ``optax``: multi-start least squares (:func:`invrecon.inverse.solvers.least_squares`) from the
+    crash3 estimate and a spread of speeds; ``crash3``: the closed-form estimate alone (no intervals).
+    """
+    if method not in METHODS:
+        raise ValueError(f"--method = {method!r}: use one of {', '.join(METHODS)}")
+    estimate = None
+    crash3_note = ""
+    try:
+        estimate = crash3_estimate(problem)
+    except ValueError as err:
+        if method == "crash3":
+            raise
+        crash3_note = f"no crash3 first estimate ({err}); started from the case's speeds"
+    if method == "crash3":
+        return _crash3_result(problem, estimate)
+
+    start = np.array(problem.start, dtype=float)
+    speed_slots = [i for i, u in enumerate(problem.unknowns) if u.kind == SPEED_KIND]
+    lower, upper = np.asarray(problem.lower), np.asarray(problem.upper)
+    if estimate is not None:
+        for i in speed_slots:
+            start[i] = float(np.clip(estimate.impact_speed[problem.unknowns[i].vehicle], lower[i], upper[i]))
+    count = problem.case.solve.starts
+    starts = [start]
+    factors = [0.7, 1.35, 0.5, 1.8, 1.15, 0.85]
+    for k in range(1, count):
+        row = start.copy()
+        for j, i in enumerate(speed_slots):
+            factor = factors[(k - 1 + j) % len(factors)] if j % 2 == 0 else factors[(k + j) % len(factors)]
+            row[i] = float(np.clip(start[i] * factor, lower[i], upper[i]))
+        starts.append(row)
+    batch = multi_start(problem, jnp.asarray(np.array(starts)))
+    objectives = np.asarray(batch.objective)
+    converged = np.asarray(batch.converged)
+    order = np.argsort(np.where(np.isfinite(objectives), objectives, np.inf))
+    best = int(order[0])
+    theta = np.asarray(batch.theta[best])
+    jacobian = np.asarray(batch.jacobian[best])
+    ok = bool(converged[best])
+    objective = float(objectives[best])
+    iterations = int(batch.iterations[best])
+    evaluations = int(np.sum(batch.evaluations))
+    basins = []
+    for k in order:
+        speeds = tuple(float(batch.theta[k][i]) for i in speed_slots)
+        if not (converged[k] and np.isfinite(objectives[k])):
+            continue
+        if all(
+            max(abs(a - b) / max(abs(b), 1e-9) for a, b in zip(speeds, other, strict=True)) > DISTINCT_BASIN
+            for _, other in basins
+        ):
+            basins.append((float(objectives[k]), speeds))
+    message = "Levenberg-Marquardt converged" if ok else "Levenberg-Marquardt did not converge"
+    message += f" (best of {len(starts)} starts, {iterations} iterations)"
+    if crash3_note:
+        message += f"; {crash3_note}"
+    return _assemble(
+        problem, method, ok, message, theta, jacobian, objective, basins, estimate, iterations, evaluations
+    )
+
+
+def _assemble(
+    problem, method, ok, message, theta, jacobian, objective, basins, estimate, iterations, evaluations
+):
+    cov, warnings = laplace_covariance(problem, jacobian)
+    g = _derived(problem)
+    values = np.asarray(g(jnp.asarray(theta)))
+    G = np.asarray(jax.jacfwd(g)(jnp.asarray(theta)))
+    derived = _estimates(values, cov, G)
+    per = {name: derived[2 * k : 2 * k + 2] for k, name in enumerate(_DERIVED)}
+    prediction = predict(problem.structure, problem.known, jnp.asarray(theta))
+    r = np.asarray(
+        residuals_from_prediction(problem.structure, problem.evidence, jnp.asarray(theta), prediction)
+    )
+    names = problem.residual_names()
+    active = _active_residuals(problem)
+    residual_map = {n: float(v) for n, v, a in zip(names, r, active, strict=True) if a}
+    large = {n: v for n, v in residual_map.items() if abs(v) > LARGE_RESIDUAL}
+    if large:
+        message += "; the evidence does not fit: " + ", ".join(f"{n} = {v:+.1f} sd" for n, v in large.items())
+    if len(basins) > 1:
+        warnings.append(
+            "another basin: "
+            + "; ".join(
+                "speeds " + ", ".join(f"{s:.2f}" for s in speeds) + f" m/s at objective {obj:.4g}"
+                for obj, speeds in basins[1:]
+            )
+        )
+    if not bool(np.all(np.asarray(prediction.stopped))):
+        warnings.append("a vehicle did not come to rest within simulation.max_time")
+    unknowns = dict(zip(problem.names, _estimates(theta, cov), strict=True))
+    vehicles = {}
+    for i, vid in enumerate(problem.vehicle_ids):
+        spec = problem.case.vehicle(vid)
+        measured = (spec.rest.x, spec.rest.y, spec.rest.heading) if spec.rest is not None else None
+        vehicles[vid] = VehicleResult(
+            vehicle_id=vid,
+            impact_speed=per["speed"][i],
+            delta_v=per["delta_v"][i],
+            delta_v_longitudinal=per["dv_long"][i],
+            delta_v_lateral=per["dv_lat"][i],
+            pdof=per["pdof"][i],
+            clock=int(clock_direction(per["pdof"][i].value)),
+            ees=per["ees"][i] if problem.crush_available else None,
+            separation_velocity=(per["vx"][i].value, per["vy"][i].value),
+            separation_yaw_rate=per["yaw_rate"][i].value,
+            rest_predicted=tuple(float(v) for v in prediction.rest[i]),
+            rest_measured=measured,
+        )
+    return Result(
+        method=method,
+        converged=bool(ok),
+        message=message,
+        objective=float(objective),
+        theta=np.asarray(theta),
+        unknowns=unknowns,
+        vehicles=vehicles,
+        residuals=residual_map,
+        large_residuals=large,
+        warnings=tuple(list(problem.notes) + warnings),
+        basins=tuple(basins),
+        crash3=estimate,
+        iterations=int(iterations),
+        evaluations=int(evaluations),
+    )
+
+
+def _active_residuals(problem: Problem) -> list[bool]:
+    e = problem.evidence
+    active = [bool(w) for w in np.repeat(np.asarray(e.rest_weight), 3)]
+    active.append(bool(e.crush_weight))
+    active += [bool(w) for w in np.asarray(e.edr_speed_weight)]
+    active += [bool(w) for w in np.asarray(e.edr_delta_v_weight)]
+    active += [bool(w) for w in np.asarray(e.prior_weight)]
+    return active
+
+
+def _crash3_result(problem: Problem, estimate: Crash3Estimate) -> Result:
+    vehicles = {}
+    for i, vid in enumerate(problem.vehicle_ids):
+        heading = float(problem.known.heading[i])
+        direction = float(problem.known.direction[i])
+        impact_velocity = estimate.impact_speed[i] * np.array([math.cos(direction), math.sin(direction)])
+        change = estimate.separation_velocity[i] - impact_velocity
+        c, s = math.cos(heading), math.sin(heading)
+        longitudinal, lateral = change[0] * c + change[1] * s, -change[0] * s + change[1] * c
+        pdof = math.atan2(-lateral, -longitudinal)
+        spec = problem.case.vehicle(vid)
+        ees = None
+        if problem.crush_available:
+            energy = float(problem.evidence.crush_energy[i])
+            ees = Estimate(math.sqrt(2.0 * energy / spec.mass_kg))
+        vehicles[vid] = VehicleResult(
+            vehicle_id=vid,
+            impact_speed=Estimate(float(estimate.impact_speed[i])),
+            delta_v=Estimate(float(math.hypot(longitudinal, lateral))),
+            delta_v_longitudinal=Estimate(float(longitudinal)),
+            delta_v_lateral=Estimate(float(lateral)),
+            pdof=Estimate(pdof),
+            clock=int(clock_direction(pdof)),
+            ees=ees,
+            separation_velocity=tuple(float(v) for v in estimate.separation_velocity[i]),
+            separation_yaw_rate=float(estimate.separation_yaw_rate[i]),
+            rest_predicted=None,
+            rest_measured=(spec.rest.x, spec.rest.y, spec.rest.heading),
+        )
+    unknowns = {
+        u.name: Estimate(float(estimate.impact_speed[u.vehicle]))
+        for u in problem.unknowns
+        if u.kind == SPEED_KIND
+    }
+    return Result(
+        method="crash3",
+        converged=bool(np.all(np.isfinite(estimate.impact_speed)) and np.all(estimate.impact_speed > 0)),
+        message=f"closed form: {estimate.method} (condition number {estimate.condition_number:.3g})",
+        objective=float("nan"),
+        theta=np.asarray(estimate.impact_speed),
+        unknowns=unknowns,
+        vehicles=vehicles,
+        residuals={},
+        large_residuals={},
+        warnings=(),
+        basins=(),
+        crash3=estimate,
+        iterations=0,
+        evaluations=0,
+    )

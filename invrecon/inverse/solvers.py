@@ -1,0 +1,263 @@
+"""Solver of the inverse problem: optax + Levenberg-Marquardt (pure, vmappable).
+
+It minimises the negative log posterior ``0.5 * sum(r(theta)^2)`` of
+:func:`invrecon.inverse.problem.residuals`, inside the unknowns' bounds. Derivatives are JAX's, in
+forward mode: the Jacobian of the residual vector is one ``jvp`` per unknown, batched with ``vmap``
+(the trajectory's ``while_loop`` is forward-mode differentiable; the unknowns and residuals are few).
+
+:func:`least_squares` is a pure function of (evidence, start): a few Adam steps (optax) on the scaled
+unknowns, then a projected Levenberg-Marquardt loop (``lax.while_loop``) with Nielsen's damping update.
+It can be ``vmap``ped over starting points (multi-start) and over evidence sets (Monte Carlo, the
+coverage test) and runs unchanged on a GPU. :func:`solve_casadi` hands the same objective and its
+exact gradient to IPOPT through a ``casadi.Callback`` (limited-memory Hessian); the physics exists once.
+
+References
+----------
+K. Levenberg (1944), D. W. Marquardt (1963); H. B. Nielsen, "Damping parameter in Marquardt's method",
+IMM-REP-1999-05 (the gain-ratio update); Nocedal and Wright, "Numerical Optimization", ch. 10.
+"""
+
+from __future__ import annotations
+
+from functools import partial
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import optax
+from jax import Array
+
+from invrecon.inverse.problem import Evidence, Known, Problem, Structure, residuals
+
+ADAM_STEPS = 4
+"""Adam steps before Levenberg-Marquardt (each costs one residual-and-Jacobian evaluation)."""
+
+ADAM_LEARNING_RATE = 0.05
+"""Adam step size on the scaled unknowns (one unit = the unknown's typical uncertainty)."""
+
+COST_TOLERANCE = 1e-10
+"""Converged when an accepted step lowers the objective by less than this fraction (plus 1e-12)."""
+
+STEP_TOLERANCE = 1e-7
+"""Converged when the scaled step is below this size."""
+
+GRADIENT_TOLERANCE = 1e-7
+"""Converged when the largest projected, scaled gradient component is below this."""
+
+
+class LeastSquaresResult(NamedTuple):
+    """Result of :func:`least_squares` (arrays; batched under ``vmap``).
+
+    Attributes
+    ----------
+    theta : [SI] the unknowns at the optimum.
+    objective : [-] 0.5 * sum(r^2) there.
+    residuals : [-] the weighted residuals there.
+    jacobian : [1/SI] d r / d theta there.
+    iterations : Levenberg-Marquardt iterations.
+    evaluations : residual-and-Jacobian evaluations (each one forward pass plus one tangent per unknown).
+    converged : whether a tolerance (cost, step or gradient) was met before the iteration limit.
+    """
+
+    theta: Array
+    objective: Array
+    residuals: Array
+    jacobian: Array
+    iterations: Array
+    evaluations: Array
+    converged: Array
+
+
+def residuals_and_jacobian(fun, x: Array) -> tuple[Array, Array]:
+    """r(x) and its Jacobian, in forward mode: one ``jvp`` per column, batched by ``vmap``."""
+    basis = jnp.eye(x.shape[0], dtype=x.dtype)
+    values, columns = jax.vmap(lambda v: jax.jvp(fun, (x,), (v,)))(basis)
+    return values[0], columns.T
+
+
+def _finite_cost(r: Array) -> Array:
+    cost = 0.5 * jnp.sum(r**2)
+    return jnp.where(jnp.isfinite(cost), cost, jnp.inf)
+
+
+def least_squares(
+    structure: Structure,
+    known: Known,
+    evidence: Evidence,
+    start: Array,
+    lower: Array,
+    upper: Array,
+    scale: Array,
+    max_iterations: int = 60,
+    adam_steps: int = ADAM_STEPS,
+) -> LeastSquaresResult:
+    """Minimise 0.5 |r(theta)|^2 inside [lower, upper]: Adam (optax), then Levenberg-Marquardt.
+
+    A pure function of the evidence and the start (``structure``, ``max_iterations`` and
+    ``adam_steps`` are static): ``jit`` it with those static and ``vmap`` it over ``evidence`` and/or
+    ``start``.
+
+    Parameters
+    ----------
+    structure, known, evidence : the problem (:mod:`invrecon.inverse.problem`).
+    start : [SI] the starting unknowns.
+    lower, upper : [SI] bounds.
+    scale : [SI] typical size of each unknown's uncertainty; the search runs on theta / scale.
+    max_iterations : Levenberg-Marquardt iterations at most.
+    adam_steps : Adam steps first (0 for none).
+
+    Returns
+    -------
+    :class:`LeastSquaresResult`.
+
+    Notes
+    -----
+    With ``z = theta / scale`` and the Jacobian ``J`` of r in z, each iteration solves
+
+    .. math:: (J^T J + \\lambda\\,\\mathrm{diag}(J^T J))\\,\\delta = -J^T r
+
+    (Marquardt's scaling), projects ``z + delta`` onto the bounds and accepts it when the gain ratio
+    ``rho`` = actual / predicted reduction is positive; then ``lambda *= max(1/3, 1 - (2 rho - 1)^3)``,
+    else ``lambda *= nu``, ``nu *= 2`` (Nielsen). Non-finite residuals reject the step.
+    """
+    lo, hi = lower / scale, upper / scale
+    optimiser = optax.adam(ADAM_LEARNING_RATE)
+
+    def fun(z):
+        return residuals(structure, known, evidence, z * scale)
+
+    def projected_gradient(z, g):
+        return jnp.where(((z <= lo) & (g > 0)) | ((z >= hi) & (g < 0)), 0.0, g)
+
+    def lm_step(z, r, J, damping):
+        g = J.T @ r
+        A = J.T @ J
+        diagonal = jnp.maximum(jnp.diag(A), 1e-12 * jnp.max(jnp.diag(A)) + 1e-30)
+        step = jnp.clip(z + jnp.linalg.solve(A + damping * jnp.diag(diagonal), -g), lo, hi) - z
+        return z + step, -(g @ step + 0.5 * step @ A @ step)
+
+    class _State(NamedTuple):
+        z: Array
+        r: Array
+        J: Array
+        cost: Array
+        trial: Array
+        predicted: Array
+        adam: Array
+        opt_state: optax.OptState
+        damping: Array
+        nu: Array
+        evaluations: Array
+        done: Array
+        converged: Array
+
+    z0 = jnp.clip(start / scale, lo, hi)
+    n_r = jax.eval_shape(fun, z0).shape[0]
+    state = _State(
+        z=z0,
+        r=jnp.zeros(n_r),
+        J=jnp.zeros((n_r, z0.shape[0])),
+        cost=jnp.asarray(jnp.inf),
+        trial=z0,
+        predicted=jnp.asarray(0.0),
+        adam=z0,
+        opt_state=optimiser.init(z0),
+        damping=jnp.asarray(1e-3),
+        nu=jnp.asarray(2.0),
+        evaluations=jnp.asarray(0),
+        done=jnp.asarray(False),
+        converged=jnp.asarray(False),
+    )
+    limit = 1 + adam_steps + max_iterations
+
+    def cond(s: _State):
+        return ~s.done & (s.evaluations < limit)
+
+    def body(s: _State):
+        # One residual-and-Jacobian evaluation per pass: the start, then the Adam steps (optax;
+        # keep the best point), then Levenberg-Marquardt trials (accepted by the gain ratio).
+        r_t, J_t = residuals_and_jacobian(fun, s.trial)
+        c_t = _finite_cost(r_t)
+        in_lm = s.evaluations > adam_steps
+        rho = (s.cost - c_t) / jnp.maximum(s.predicted, 1e-300)
+        lm_accept = jnp.isfinite(c_t) & (c_t < s.cost) & (rho > 0)
+        accept = jnp.where(in_lm, lm_accept, c_t < s.cost)
+        pick = lambda new, old: jnp.where(accept, new, old)  # noqa: E731
+        z, r, J, cost = pick(s.trial, s.z), pick(r_t, s.r), pick(J_t, s.J), pick(c_t, s.cost)
+        damping = jnp.where(
+            in_lm,
+            jnp.where(
+                lm_accept, s.damping * jnp.maximum(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3), s.damping * s.nu
+            ),
+            s.damping,
+        )
+        nu = jnp.where(in_lm & ~lm_accept, 2.0 * s.nu, 2.0)
+
+        gradient = jnp.where(jnp.isfinite(c_t), J_t.T @ r_t, 0.0)
+        updates, opt_state = optimiser.update(gradient, s.opt_state, s.trial)
+        adam_next = jnp.clip(optax.apply_updates(s.trial, updates), lo, hi)
+        lm_next, predicted = lm_step(z, r, J, damping)
+        next_is_adam = s.evaluations + 1 <= adam_steps
+        trial = jnp.where(next_is_adam, adam_next, lm_next)
+
+        flat = jnp.max(jnp.abs(projected_gradient(z, J.T @ r))) <= GRADIENT_TOLERANCE * (1.0 + cost)
+        small_cost = in_lm & lm_accept & (s.cost - c_t <= COST_TOLERANCE * s.cost + 1e-12)
+        small_step = jnp.max(jnp.abs(trial - z)) <= STEP_TOLERANCE * (1.0 + jnp.max(jnp.abs(z)))
+        converged = ~next_is_adam & (flat | small_cost | small_step)
+        stuck = damping > 1e12
+        return _State(
+            z,
+            r,
+            J,
+            cost,
+            trial,
+            predicted,
+            adam_next,
+            opt_state,
+            damping,
+            nu,
+            s.evaluations + 1,
+            converged | stuck,
+            converged & ~stuck,
+        )
+
+    state = jax.lax.while_loop(cond, body, state)
+    return LeastSquaresResult(
+        theta=state.z * scale,
+        objective=state.cost,
+        residuals=state.r,
+        jacobian=state.J / scale[None, :],
+        iterations=jnp.maximum(state.evaluations - 1 - adam_steps, 0),
+        evaluations=state.evaluations,
+        converged=state.converged,
+    )
+
+
+@partial(jax.jit, static_argnames=("structure", "max_iterations", "adam_steps"))
+def least_squares_batch(
+    structure, known, evidence, starts, lower, upper, scale, max_iterations=60, adam_steps=ADAM_STEPS
+):
+    """:func:`least_squares` vmapped over a batch of evidence sets and starts (leading axis of both)."""
+    run = partial(least_squares, structure, max_iterations=max_iterations, adam_steps=adam_steps)
+    return jax.vmap(lambda e, s: run(known, e, s, lower, upper, scale))(evidence, starts)
+
+
+def broadcast_evidence(evidence: Evidence, count: int) -> Evidence:
+    """The same evidence repeated ``count`` times along a new leading axis."""
+    return jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (count, *jnp.shape(a))), evidence)
+
+
+def multi_start(problem: Problem, starts: Array, evidence: Evidence | None = None) -> LeastSquaresResult:
+    """Solve from each row of ``starts`` (one compiled, vmapped call); the batch of results."""
+    evidence = problem.evidence if evidence is None else evidence
+    batch = broadcast_evidence(evidence, starts.shape[0])
+    return least_squares_batch(
+        problem.structure,
+        problem.known,
+        batch,
+        starts,
+        problem.lower,
+        problem.upper,
+        problem.scale,
+        max_iterations=problem.case.solve.max_iterations,
+    )
