@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from functools import partial
 
 import jax
 import jax.numpy as jnp
@@ -27,7 +28,7 @@ from invrecon.inverse.problem import (
     predict,
     residuals_from_prediction,
 )
-from invrecon.inverse.solvers import multi_start
+from invrecon.inverse.solvers import LeastSquaresResult, multi_start
 from invrecon.models.impact import clock_direction
 
 Z95 = 1.959963984540054
@@ -41,6 +42,10 @@ DISTINCT_BASIN = 0.05
 """Two optima are distinct basins when an impact speed differs by more than this fraction."""
 
 METHODS = ("optax", "crash3")
+
+SECONDARY_ITERATIONS = 15
+"""Levenberg-Marquardt iterations at most for the starts after the first (they look for a second
+basin; the first start, from the crash3 estimate, runs to convergence)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -99,28 +104,33 @@ class Result:
         return not self.large_residuals
 
 
-def _derived(problem: Problem):
+def _derived(structure, known, evidence, theta):
     """g(theta): per vehicle speed, |dv|, dv (long, lat), pdof, EES, separation (vx, vy, r)."""
-    structure, known, evidence = problem.structure, problem.known, problem.evidence
+    p, impact = impact_at(structure, known, theta)
+    ees = jnp.sqrt(2.0 * p["stiffness"] * evidence.crush_energy / p["mass"] + 1e-18)
+    return jnp.concatenate(
+        [
+            p["speed"],
+            impact.delta_v,
+            impact.delta_v_components[:, 0],
+            impact.delta_v_components[:, 1],
+            impact.pdof,
+            ees,
+            impact.post_velocity[:, 0],
+            impact.post_velocity[:, 1],
+            impact.post_yaw_rate,
+        ]
+    )
 
-    def g(theta):
-        p, impact = impact_at(structure, known, theta)
-        ees = jnp.sqrt(2.0 * p["stiffness"] * evidence.crush_energy / p["mass"] + 1e-18)
-        return jnp.concatenate(
-            [
-                p["speed"],
-                impact.delta_v,
-                impact.delta_v_components[:, 0],
-                impact.delta_v_components[:, 1],
-                impact.pdof,
-                ees,
-                impact.post_velocity[:, 0],
-                impact.post_velocity[:, 1],
-                impact.post_yaw_rate,
-            ]
-        )
 
-    return g
+@partial(jax.jit, static_argnums=0)
+def _at_optimum(structure, known, evidence, theta):
+    """Derived quantities and their Jacobian (delta method), the prediction and the residuals."""
+    values = _derived(structure, known, evidence, theta)
+    jacobian = jax.jacfwd(_derived, argnums=3)(structure, known, evidence, theta)
+    prediction = predict(structure, known, theta)
+    r = residuals_from_prediction(structure, evidence, theta, prediction)
+    return values, jacobian, prediction, r
 
 
 _DERIVED = ("speed", "delta_v", "dv_long", "dv_lat", "pdof", "ees", "vx", "vy", "yaw_rate")
@@ -195,7 +205,7 @@ def solve_problem(problem: Problem, method: str = "optax") -> Result:
             factor = factors[(k - 1 + j) % len(factors)] if j % 2 == 0 else factors[(k + j) % len(factors)]
             row[i] = float(np.clip(start[i] * factor, lower[i], upper[i]))
         starts.append(row)
-    batch = multi_start(problem, jnp.asarray(np.array(starts)))
+    batch = _solve_starts(problem, np.array(starts))
     objectives = np.asarray(batch.objective)
     converged = np.asarray(batch.converged)
     order = np.argsort(np.where(np.isfinite(objectives), objectives, np.inf))
@@ -225,19 +235,33 @@ def solve_problem(problem: Problem, method: str = "optax") -> Result:
     )
 
 
+def _solve_starts(problem: Problem, starts: np.ndarray) -> LeastSquaresResult:
+    """The first start (the crash3 estimate) on its own, to convergence; the others together.
+
+    A ``vmap``ped batch runs until its slowest member stops, so the search for a second basin runs
+    separately, with at most ``SECONDARY_ITERATIONS`` iterations, and does not hold up the main solve.
+    """
+    first = multi_start(problem, jnp.asarray(starts[:1]))
+    if len(starts) == 1:
+        return first
+    others = multi_start(
+        problem,
+        jnp.asarray(starts[1:]),
+        max_iterations=min(SECONDARY_ITERATIONS, problem.case.solve.max_iterations),
+    )
+    return jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a, b]), first, others)
+
+
 def _assemble(
     problem, method, ok, message, theta, jacobian, objective, basins, estimate, iterations, evaluations
 ):
     cov, warnings = laplace_covariance(problem, jacobian)
-    g = _derived(problem)
-    values = np.asarray(g(jnp.asarray(theta)))
-    G = np.asarray(jax.jacfwd(g)(jnp.asarray(theta)))
-    derived = _estimates(values, cov, G)
-    per = {name: derived[2 * k : 2 * k + 2] for k, name in enumerate(_DERIVED)}
-    prediction = predict(problem.structure, problem.known, jnp.asarray(theta))
-    r = np.asarray(
-        residuals_from_prediction(problem.structure, problem.evidence, jnp.asarray(theta), prediction)
+    values, G, prediction, r = _at_optimum(
+        problem.structure, problem.known, problem.evidence, jnp.asarray(theta)
     )
+    derived = _estimates(np.asarray(values), cov, np.asarray(G))
+    per = {name: derived[2 * k : 2 * k + 2] for k, name in enumerate(_DERIVED)}
+    r = np.asarray(r)
     names = problem.residual_names()
     active = _active_residuals(problem)
     residual_map = {n: float(v) for n, v, a in zip(names, r, active, strict=True) if a}

@@ -29,19 +29,21 @@ from jax import Array
 
 from invrecon.inverse.problem import Evidence, Known, Problem, Structure, residuals
 
-ADAM_STEPS = 4
-"""Adam steps before Levenberg-Marquardt (each costs one residual-and-Jacobian evaluation)."""
+ADAM_STEPS = 1
+"""Adam steps before Levenberg-Marquardt (each costs one residual-and-Jacobian evaluation; more
+than one moves a good start about and costs Levenberg-Marquardt iterations afterwards)."""
 
 ADAM_LEARNING_RATE = 0.05
 """Adam step size on the scaled unknowns (one unit = the unknown's typical uncertainty)."""
 
-COST_TOLERANCE = 1e-10
+COST_TOLERANCE = 1e-6
 """Converged when an accepted step lowers the objective by less than this fraction (plus 1e-12)."""
 
-STEP_TOLERANCE = 1e-7
-"""Converged when the scaled step is below this size."""
+STEP_TOLERANCE = 1e-5
+"""Converged when the scaled step is below this size (the unknowns are scaled by their prior
+uncertainty, so 1e-5 of a standard deviation)."""
 
-GRADIENT_TOLERANCE = 1e-7
+GRADIENT_TOLERANCE = 1e-5
 """Converged when the largest projected, scaled gradient component is below this."""
 
 
@@ -247,8 +249,16 @@ def broadcast_evidence(evidence: Evidence, count: int) -> Evidence:
     return jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (count, *jnp.shape(a))), evidence)
 
 
-def multi_start(problem: Problem, starts: Array, evidence: Evidence | None = None) -> LeastSquaresResult:
-    """Solve from each row of ``starts`` (one compiled, vmapped call); the batch of results."""
+def multi_start(
+    problem: Problem,
+    starts: Array,
+    evidence: Evidence | None = None,
+    max_iterations: int | None = None,
+) -> LeastSquaresResult:
+    """Solve from each row of ``starts`` (one compiled, vmapped call); the batch of results.
+
+    ``max_iterations`` defaults to the case's ``solve.max_iterations``.
+    """
     evidence = problem.evidence if evidence is None else evidence
     batch = broadcast_evidence(evidence, starts.shape[0])
     return least_squares_batch(
@@ -259,5 +269,5 @@ def multi_start(problem: Problem, starts: Array, evidence: Evidence | None = Non
         problem.lower,
         problem.upper,
         problem.scale,
-        max_iterations=problem.case.solve.max_iterations,
+        max_iterations=problem.case.solve.max_iterations if max_iterations is None else max_iterations,
     )
