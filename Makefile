@@ -12,7 +12,7 @@ $(BIN)/invrecon: pyproject.toml
 	touch $@
 
 run: $(BIN)/invrecon
-	$(BIN)/invrecon simulate cases/sae_2020_0639_accord_nominal.toml
+	$(BIN)/invrecon solve cases/intersection_honda_crownvic.toml
 
 test: $(BIN)/invrecon
 	$(BIN)/ruff check .
