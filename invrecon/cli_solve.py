@@ -1,4 +1,4 @@
-"""``invrecon solve CASE [--method optax|crash3] [--json] [--plot FILE]`` (issue 5)."""
+"""``invrecon solve CASE [--method optax|casadi|crash3] [--json] [--plot FILE]`` (issue 5)."""
 
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ MethodOption = Annotated[
     str,
     typer.Option(
         "--method",
-        help="optax (multi-start Levenberg-Marquardt) or crash3 (closed form).",
+        help="optax (multi-start Levenberg-Marquardt), casadi (IPOPT, one start) or crash3 (closed form).",
     ),
 ]
 

@@ -2,8 +2,9 @@
 
 :func:`build_problem` turns a case with ``[solve]`` and ``[impact]`` sections into a :class:`Problem`
 (named unknowns with bounds and priors, the forward chain, weighted residuals); :func:`solve_problem`
-reconstructs it with optax + Levenberg-Marquardt or the closed-form crash3 estimate and
-returns a :class:`Result` with 95 % Laplace intervals and diagnostics. See docs/inverse.md.
+reconstructs it with optax + Levenberg-Marquardt, IPOPT (CasADi, :mod:`invrecon.inverse.casadi_solver`,
+imported on first use) or the closed-form crash3 estimate and returns a :class:`Result` with 95 %
+Laplace intervals and diagnostics. See docs/inverse.md.
 """
 
 from invrecon.inverse.crash3 import Crash3Estimate, crash3_estimate

@@ -41,7 +41,7 @@ size) marks a combination of unknowns the evidence does not determine."""
 DISTINCT_BASIN = 0.05
 """Two optima are distinct basins when an impact speed differs by more than this fraction."""
 
-METHODS = ("optax", "crash3")
+METHODS = ("optax", "casadi", "crash3")
 
 SECONDARY_ITERATIONS = 15
 """Levenberg-Marquardt iterations at most for the starts after the first (they look for a second
@@ -172,10 +172,12 @@ def _estimates(values, cov, jacobian=None):
 
 
 def solve_problem(problem: Problem, method: str = "optax") -> Result:
-    """Reconstruct a problem with ``method`` (``optax`` or ``crash3``).
+    """Reconstruct a problem with ``method`` (``optax``, ``casadi`` or ``crash3``).
 
     ``optax``: multi-start least squares (:func:`invrecon.inverse.solvers.least_squares`) from the
-    crash3 estimate and a spread of speeds; ``crash3``: the closed-form estimate alone (no intervals).
+    crash3 estimate and a spread of speeds; ``casadi``: IPOPT on the same objective with JAX's exact
+    gradient (:func:`invrecon.inverse.casadi_solver.solve_casadi`), from the crash3 estimate only;
+    ``crash3``: the closed-form estimate alone (no intervals).
     """
     if method not in METHODS:
         raise ValueError(f"--method = {method!r}: use one of {', '.join(METHODS)}")
@@ -196,6 +198,8 @@ def solve_problem(problem: Problem, method: str = "optax") -> Result:
     if estimate is not None:
         for i in speed_slots:
             start[i] = float(np.clip(estimate.impact_speed[problem.unknowns[i].vehicle], lower[i], upper[i]))
+    if method == "casadi":
+        return _casadi_result(problem, start, speed_slots, estimate, crash3_note)
     count = problem.case.solve.starts
     starts = [start]
     factors = [0.7, 1.35, 0.5, 1.8, 1.15, 0.85]
@@ -232,6 +236,35 @@ def solve_problem(problem: Problem, method: str = "optax") -> Result:
         message += f"; {crash3_note}"
     return _assemble(
         problem, method, ok, message, theta, jacobian, objective, basins, estimate, iterations, evaluations
+    )
+
+
+def _casadi_result(problem, start, speed_slots, estimate, crash3_note) -> Result:
+    """IPOPT from the crash3 start (one start: no search for another basin)."""
+    from invrecon.inverse.casadi_solver import solve_casadi
+
+    out = solve_casadi(problem, start)
+    ok = bool(out.converged) and bool(np.isfinite(out.objective))
+    message = (
+        f"IPOPT {'converged' if ok else 'did not converge'}: {out.return_status} "
+        f"({out.iterations} iterations, {out.evaluations} residual-and-Jacobian and "
+        f"{out.residual_evaluations} residual evaluations; one start)"
+    )
+    if crash3_note:
+        message += f"; {crash3_note}"
+    basins = [(float(out.objective), tuple(float(out.theta[i]) for i in speed_slots))] if ok else []
+    return _assemble(
+        problem,
+        "casadi",
+        ok,
+        message,
+        out.theta,
+        out.jacobian,
+        out.objective,
+        basins,
+        estimate,
+        out.iterations,
+        out.evaluations,
     )
 
 

@@ -8,8 +8,9 @@ forward mode: the Jacobian of the residual vector is one ``jvp`` per unknown, ba
 :func:`least_squares` is a pure function of (evidence, start): a few Adam steps (optax) on the scaled
 unknowns, then a projected Levenberg-Marquardt loop (``lax.while_loop``) with Nielsen's damping update.
 It can be ``vmap``ped over starting points (multi-start) and over evidence sets (Monte Carlo, the
-coverage test) and runs unchanged on a GPU. :func:`solve_casadi` hands the same objective and its
-exact gradient to IPOPT through a ``casadi.Callback`` (limited-memory Hessian); the physics exists once.
+coverage test) and runs unchanged on a GPU. :func:`invrecon.inverse.casadi_solver.solve_casadi` hands
+the same objective and its exact gradient to IPOPT through a ``casadi.Callback`` (limited-memory
+Hessian); the physics exists once.
 
 References
 ----------

@@ -1,0 +1,268 @@
+"""The inverse reconstruction (issue 5) on the synthetic cases: round trips, crash3, misfit, coverage.
+
+Cases: ``cases/synthetic_offset_rear_end.toml`` and ``cases/synthetic_oblique_front_to_side.toml``
+(written by ``benchmarks/make_synthetic_cases.py`` from invrecon's own forward model at the truth of
+their ``[solve.truth]``). Both have the intersection case's unknowns and integration settings, so all
+problems here share one static ``Structure``: the single-start solve compiles once for the module (about
+40 s on 2 cores) and the coverage study's batch of replications once more.
+"""
+
+import json
+import math
+import time
+import tomllib
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from invrecon.case import parse_case
+from invrecon.cli import app
+from invrecon.inverse import build_problem, crash3_estimate, solve_problem
+from invrecon.inverse.problem import impact_at
+from invrecon.inverse.result import Z95, laplace_covariance
+from invrecon.inverse.solvers import least_squares_batch
+from invrecon.models.impact import crash_linear_momentum
+from invrecon.units import to_si
+
+from .conftest import CASES
+
+REAR_END = CASES / "synthetic_offset_rear_end.toml"
+OBLIQUE = CASES / "synthetic_oblique_front_to_side.toml"
+SYNTHETIC = {"rear_end": REAR_END, "oblique": OBLIQUE}
+
+REPLICATIONS = 100
+"""Noisy evidence sets of the coverage study (binomial sd of a 95 % coverage: about 2 %)."""
+
+COVERAGE_ITERATIONS = 8
+"""Levenberg-Marquardt iterations at most per replication. A vmapped batch runs until its slowest
+lane stops and on 2 CPU cores a lane's evaluation costs as much as a single solve's (about 0.13 s),
+so the cap sets the study's cost; from the truth the lanes need 6.5 iterations on average to meet the
+strict cost tolerance, by which point their steps are far below the intervals' widths."""
+
+
+def truth_theta(problem):
+    """The unknowns' true values [SI], from the case's ``[solve.truth]``."""
+    values = []
+    for u in problem.unknowns:
+        v = problem.case.solve.truth[u.name]
+        values.append(to_si(v, "speed") if isinstance(v, str) else float(v))
+    return jnp.array(values)
+
+
+def _data(path):
+    return tomllib.loads(path.read_text(encoding="utf-8"))
+
+
+@pytest.fixture(scope="module")
+def problems():
+    return {key: build_problem(parse_case(_data(path), path.name)) for key, path in SYNTHETIC.items()}
+
+
+@pytest.fixture(scope="module")
+def solved(problems):
+    return {key: solve_problem(problem, "optax") for key, problem in problems.items()}
+
+
+def _speed_slots(problem):
+    return [i for i, u in enumerate(problem.unknowns) if u.kind == "speed"]
+
+
+# --------------------------------------------------------------------------------------------------
+# (a) noise-free round trips
+
+
+@pytest.mark.parametrize("key", list(SYNTHETIC))
+def test_noise_free_round_trip_recovers_the_true_speeds(solved, problems, key):
+    result, problem = solved[key], problems[key]
+    truth = np.asarray(truth_theta(problem))
+    assert result.converged and result.fit_ok, result.message
+    # The evidence is the forward model at the truth (rounded to 0.01 ft, 0.01 deg, 0.01 in): the
+    # optimum fits it to far below one standard deviation per residual.
+    assert result.objective < 0.05
+    for i in _speed_slots(problem):
+        vid = problem.vehicle_ids[problem.unknowns[i].vehicle]
+        speed = result.vehicles[vid].impact_speed
+        assert speed.value == pytest.approx(truth[i], rel=0.01), vid
+        assert speed.lo < truth[i] < speed.hi, vid
+    assert not any("not identifiable" in w for w in result.warnings)
+
+
+# --------------------------------------------------------------------------------------------------
+# (b) the crash3 closed form
+
+
+def test_crash3_rear_end_within_15_percent(problems):
+    # Parallel approach directions: the linear momentum split is singular, so the damage-only
+    # delta-V branch is used (all four wheels locked: SPIN2's separation speeds are within 0.5 %).
+    problem = problems["rear_end"]
+    estimate = crash3_estimate(problem)
+    assert estimate.method == "SPIN2 + damage delta-V"
+    assert estimate.condition_number > 10.0
+    truth = np.asarray(truth_theta(problem))[:2]
+    np.testing.assert_allclose(estimate.impact_speed, truth, rtol=0.15)
+
+
+def test_crash3_oblique_error_comes_from_spin2_not_the_momentum_split(problems):
+    """crash3 on the oblique case does not meet 15 % (measured: +12.7 % Accord, +18.8 % Ford).
+
+    The linear momentum solution (condition number 1.7) is exact given the separation velocities;
+    the error is SPIN2's: both cars rotate little (231 and 207 deg) and then roll out on mostly free
+    wheels (SPIN2 deceleration fraction 0.29 and 0.31), where SPIN2 over-estimates the separation
+    speeds by 14 to 18 % (it is within 5 % on the intersection case, 905 deg of spin on the same
+    wheels, and within 0.5 % on the rear-end, all wheels locked). With the forward model's true
+    separation velocities the same momentum step recovers the true speeds.
+    """
+    problem = problems["oblique"]
+    truth = np.asarray(truth_theta(problem))
+    estimate = crash3_estimate(problem)
+    assert estimate.method == "SPIN2 + linear momentum"
+    _, impact = impact_at(problem.structure, problem.known, jnp.asarray(truth))
+    true_separation = np.asarray(impact.post_velocity)
+    directions = np.asarray(problem.known.direction)
+    masses = np.asarray(problem.known.mass)
+    exact = crash_linear_momentum(
+        masses[0], masses[1], directions[0], directions[1], true_separation[0], true_separation[1]
+    )
+    np.testing.assert_allclose(np.asarray(exact.impact_speed), truth[:2], rtol=1e-6)
+    spin2_error = np.linalg.norm(estimate.separation_velocity, axis=1) / np.linalg.norm(
+        true_separation, axis=1
+    )
+    assert np.all(spin2_error > 1.10)  # SPIN2 is the part that misses
+    speed_error = estimate.impact_speed / truth[:2] - 1.0
+    assert np.all(speed_error > 0.0) and np.max(speed_error) > 0.15
+
+
+# --------------------------------------------------------------------------------------------------
+# (d) physically impossible evidence
+
+
+def test_impossible_evidence_is_reported_as_not_fitting(tmp_path):
+    # The Accord's rest 5000 ft (1.5 km) east of the impact: beyond reach within simulation.max_time
+    # (12 s) even at the 150 mph bound with no friction at all (805 m).
+    text = OBLIQUE.read_text(encoding="utf-8")
+    x = _data(OBLIQUE)["vehicles"][0]["rest"]["x"]
+    assert text.count(f'x = "{x}"') == 1
+    path = tmp_path / "impossible.toml"
+    path.write_text(text.replace(f'x = "{x}"', 'x = "5000 ft"'), encoding="utf-8")
+    result = CliRunner().invoke(app, ["solve", str(path), "--json"])
+    assert result.exit_code == 1, result.output
+    payload = json.loads(result.stdout)
+    assert payload["fit_ok"] is False
+    assert "rest.accord.x" in payload["large_residuals"]
+    assert abs(payload["large_residuals"]["rest.accord.x"]) > 4.0
+    assert "the evidence does not fit" in result.stderr and "rest.accord.x" in result.stderr
+
+
+# --------------------------------------------------------------------------------------------------
+# (c) coverage of the Laplace intervals
+
+
+def _noisy_evidence(problem, truth, rng, count):
+    """``count`` evidence sets drawn around the noise-free evidence from the model's error model."""
+    e = problem.evidence
+    rest = np.asarray(e.rest)[None] + np.asarray(e.rest_sd)[None] * rng.standard_normal((count, 2, 3))
+    # One relative error on the profiles' total energy, sd crush_energy_sd (the residual's sd is
+    # crush_energy_sd times the noise-free total, kept fixed).
+    factor = 1.0 + problem.case.solve.crush_energy_sd * rng.standard_normal((count, 1))
+    crush = np.asarray(e.crush_energy)[None] * factor
+    # Priors are pseudo-observations: their centres drawn from N(truth, prior sd).
+    weight = np.asarray(e.prior_weight)
+    centre = np.asarray(truth)[None] + weight * np.asarray(e.prior_spread) * rng.standard_normal(
+        (count, truth.shape[0])
+    )
+    batch = jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (count, *jnp.shape(a))), e)
+    return type(e)(
+        **{
+            **batch.__dict__,
+            "rest": jnp.asarray(rest),
+            "crush_energy": jnp.asarray(crush),
+            "prior_centre": jnp.asarray(centre),
+        }
+    )
+
+
+def test_laplace_intervals_cover_the_true_speeds(problems):
+    """95 % Laplace intervals contain the true speeds 90 to 98 % of the time (oblique case).
+
+    Design. ``REPLICATIONS`` evidence sets are drawn around the noise-free evidence with the model's
+    own error model: rest x, y and heading of both vehicles with their stated sds (0.15 m, 0.15 m,
+    2 deg); the crush energy with one relative error of sd ``crush_energy_sd`` (15 %) on the
+    profiles' total. The non-speed unknowns (restitution, impulse ratio fraction, friction) have
+    normal priors and their truths sit at the prior centres; for the Bayesian interval to have its
+    nominal frequentist coverage the prior must be drawn consistently with the model too, so each
+    replication's prior centres are drawn from N(truth, prior sd) (the priors act as pseudo-
+    measurements; equivalent, in the linear limit, to drawing the truth from the prior). Without that
+    the priors would pull every replication towards the truth and the speeds' intervals would
+    over-cover. The speeds have flat priors. All replications are solved in one vmapped
+    ``least_squares_batch`` call from the truth; each interval is the optimum +- 1.96 sd of the
+    Laplace covariance (``laplace_covariance``: (J^T J)^-1 at that replication's optimum). Coverage
+    is counted over both speeds of all replications (2 x 100 intervals); the band 90 to 98 % allows
+    for the binomial spread (about 1.5 % on 200 correlated intervals) and for the nonlinearity. The
+    crash3 start is not used: on this case it is 13 to 19 % off (see the crash3 test above).
+    """
+    problem = problems["oblique"]
+    truth = truth_theta(problem)
+    rng = np.random.default_rng(20240505)
+    evidence = _noisy_evidence(problem, truth, rng, REPLICATIONS)
+    starts = jnp.broadcast_to(truth, (REPLICATIONS, truth.shape[0]))
+    began = time.perf_counter()
+    batch = least_squares_batch(
+        problem.structure,
+        problem.known,
+        evidence,
+        starts,
+        problem.lower,
+        problem.upper,
+        problem.scale,
+        max_iterations=COVERAGE_ITERATIONS,
+        adam_steps=0,
+    )
+    jax.block_until_ready(batch.theta)
+    seconds = time.perf_counter() - began
+    converged = np.asarray(batch.converged)
+    assert converged.mean() >= 0.7
+    assert np.all(np.isfinite(np.asarray(batch.objective)))
+    theta = np.asarray(batch.theta)
+    jacobian = np.asarray(batch.jacobian)
+    slots = _speed_slots(problem)
+    truth = np.asarray(truth)
+    inside = []
+    for k in range(REPLICATIONS):
+        cov, _ = laplace_covariance(problem, jacobian[k])
+        sd = np.sqrt(np.diag(cov))
+        inside += [abs(theta[k, i] - truth[i]) <= Z95 * sd[i] for i in slots]
+    coverage = float(np.mean(inside))
+    print(
+        f"\ncoverage {coverage:.3f} over {REPLICATIONS} replications x {len(slots)} speeds; "
+        f"batch {seconds:.1f} s (with compilation); converged {converged.mean():.2f}; "
+        f"mean iterations {np.asarray(batch.iterations).mean():.1f}"
+    )
+    assert 0.90 <= coverage <= 0.98
+
+
+# --------------------------------------------------------------------------------------------------
+# (e) insufficient evidence
+
+
+def test_under_determined_problem_warns_that_it_is_not_identifiable(solved):
+    # The oblique case with the Ford's rest and both crush profiles removed, restitution and the
+    # impulse ratio given flat priors: three rest residuals (the Accord) and the friction prior for
+    # five unknowns, so the Gauss-Newton Hessian is singular. (The full case has no such warning:
+    # the round-trip test above.)
+    data = _data(OBLIQUE)
+    del data["vehicles"][1]["rest"]
+    for vehicle in data["vehicles"]:
+        del vehicle["crush"]
+    data["solve"]["priors"] = {"restitution": {}, "impulse_ratio_fraction": {}}
+    problem = build_problem(parse_case(data, "under-determined"))
+    assert float(problem.evidence.crush_weight) == 0.0
+    result = solve_problem(problem, "optax")
+    warnings = [w for w in result.warnings if w.startswith("not identifiable")]
+    assert warnings, result.warnings
+    assert any(name in warnings[0] for name in problem.names)
+    full = solved["oblique"]
+    assert not any(w.startswith("not identifiable") for w in full.warnings)
+    assert math.isfinite(result.objective)
