@@ -10,7 +10,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from invrecon.case import Case, VehicleSpec
-from invrecon.models.spin import spin2_separation
+from invrecon.models.spin import Spin2Separation, spin2_separation
 from invrecon.models.trajectory import (
     DEFAULT_DT,
     FrictionZone,
@@ -138,6 +138,27 @@ def deceleration_fraction(spec: VehicleSpec, friction: float) -> float:
     return float(np.dot(shares, loads) / loads.sum())
 
 
+def spin2_to_rest(case: Case, spec: VehicleSpec, x: float, y: float, heading: float) -> Spin2Separation:
+    """SPIN2 separation velocities of ``spec`` from (x [m], y [m], heading [rad]) to its rest evidence.
+
+    The wheelbase and k^2 come from the vehicle, mu from the scene and tire, theta from
+    :func:`deceleration_fraction`.
+    """
+    vehicle = spec.to_vehicle()
+    return spin2_separation(
+        x,
+        y,
+        heading,
+        spec.rest.x,
+        spec.rest.y,
+        spec.rest.heading,
+        float(vehicle.wheelbase),
+        float(vehicle.radius_of_gyration_squared),
+        case.scene.friction * spec.tires.friction_multiplier,
+        deceleration_fraction(spec, case.scene.friction),
+    )
+
+
 @dataclasses.dataclass(frozen=True)
 class Spin2Result:
     """SPIN2 separation velocities of one vehicle (SI)."""
@@ -157,20 +178,8 @@ def spin2_case(case: Case) -> list[Spin2Result]:
     for spec in case.vehicles:
         if spec.separation is None or spec.rest is None:
             continue
-        vehicle = spec.to_vehicle()
         theta = deceleration_fraction(spec, case.scene.friction)
-        out = spin2_separation(
-            spec.separation.x,
-            spec.separation.y,
-            spec.separation.heading,
-            spec.rest.x,
-            spec.rest.y,
-            spec.rest.heading,
-            float(vehicle.wheelbase),
-            float(vehicle.radius_of_gyration_squared),
-            case.scene.friction * spec.tires.friction_multiplier,
-            theta,
-        )
+        out = spin2_to_rest(case, spec, spec.separation.x, spec.separation.y, spec.separation.heading)
         results.append(
             Spin2Result(
                 vehicle_id=spec.id,

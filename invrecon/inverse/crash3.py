@@ -19,8 +19,7 @@ import numpy as np
 from invrecon.case_crush import analyse_case
 from invrecon.inverse.problem import Problem
 from invrecon.models.impact import MAX_CONDITION_NUMBER, approach_condition_number, crash_linear_momentum
-from invrecon.models.spin import spin2_separation
-from invrecon.simulation import deceleration_fraction
+from invrecon.simulation import spin2_to_rest
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,20 +54,8 @@ def crash3_estimate(problem: Problem) -> Crash3Estimate:
                 f"vehicles (id {spec.id!r}).rest: missing; the crash3 estimate needs both vehicles' rest "
                 "positions (SPIN2)"
             )
-        vehicle = spec.to_vehicle()
         heading = float(known.heading[i])
-        out = spin2_separation(
-            float(known.position[i, 0]),
-            float(known.position[i, 1]),
-            heading,
-            spec.rest.x,
-            spec.rest.y,
-            spec.rest.heading,
-            float(vehicle.wheelbase),
-            float(vehicle.radius_of_gyration_squared),
-            case.scene.friction * spec.tires.friction_multiplier,
-            deceleration_fraction(spec, case.scene.friction),
-        )
+        out = spin2_to_rest(case, spec, float(known.position[i, 0]), float(known.position[i, 1]), heading)
         u, v = float(out.forward_velocity), float(out.lateral_velocity)
         c, s = math.cos(heading), math.sin(heading)
         velocities.append(np.array([u * c - v * s, u * s + v * c]))
