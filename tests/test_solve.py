@@ -132,6 +132,10 @@ def test_payload_has_the_documented_keys(solved):
     for key in ("impact_speed_mps", "delta_v_mps", "pdof_deg", "ees_mps"):
         assert set(accord[key]) == {"value", "lo", "hi"}
     assert accord["clock"] == 10
+    speed = accord["impact_speed_mps"]
+    assert speed["lo"] < speed["value"] < speed["hi"]
+    # No unknown moves the EES here (the crush stiffness is known), so it has no interval, not a zero one.
+    assert accord["ees_mps"]["lo"] is None and accord["ees_mps"]["value"] > 0
     assert set(payload["unknowns"]) == set(solved.unknowns)
     assert payload["vehicles"]["accord"]["rest_fit"]["miss_m"] < 0.05
 

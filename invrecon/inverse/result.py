@@ -163,11 +163,18 @@ def laplace_covariance(problem: Problem, jacobian: np.ndarray) -> tuple[np.ndarr
 
 
 def _estimates(values, cov, jacobian=None):
+    """Values with 95 % intervals (the delta method through ``jacobian`` for derived quantities).
+
+    A derived quantity that no unknown moves (an EES from a crush profile whose stiffness is not an
+    unknown) gets no interval: its uncertainty lies outside the problem, not at zero.
+    """
     values = np.asarray(values)
+    moved = np.ones(len(values), bool) if jacobian is None else np.any(np.asarray(jacobian) != 0.0, axis=1)
     cov = cov if jacobian is None else jacobian @ cov @ jacobian.T
     sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
     return [
-        Estimate(float(v), float(v - Z95 * s), float(v + Z95 * s)) for v, s in zip(values, sd, strict=True)
+        Estimate(float(v), float(v - Z95 * s), float(v + Z95 * s)) if m else Estimate(float(v))
+        for v, s, m in zip(values, sd, moved, strict=True)
     ]
 
 
