@@ -17,18 +17,12 @@ import re
 from typing import Annotated, Literal
 
 from annotated_types import Ge, Gt, Le
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, field_validator, model_validator
+from pydantic import Field, field_validator, model_validator
 
+from invrecon.schema import Length, Speed, Strict
 from invrecon.units import to_si
 
-
-def _si(kind: str):
-    return BeforeValidator(lambda value: to_si(value, kind))
-
-
-_Length = Annotated[float, _si("length")]
-_Speed = Annotated[float, _si("speed")]
-_PositiveSpeed = Annotated[float, _si("speed"), Gt(0.0)]
+_PositiveSpeed = Annotated[Speed, Gt(0.0)]
 
 UNKNOWN_KINDS = {
     "speed": "each vehicle's speed along its approach direction just before the impact [m/s]",
@@ -67,11 +61,7 @@ def parse_unknown_name(name: str) -> tuple[str, str | None]:
     return kind, vehicle
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
-
-
-class PriorSpec(_Strict):
+class PriorSpec(Strict):
     """A prior that overrides the default of an unknown.
 
     Give ``mean`` and ``sd`` (normal), or ``median`` and ``sigma_log`` (log-normal), or neither
@@ -101,12 +91,12 @@ class PriorSpec(_Strict):
         return self
 
 
-class SolveVehicleSpec(_Strict):
+class SolveVehicleSpec(Strict):
     """Where one vehicle's CG was at impact (its heading is ``[impact]``'s), and its speed bounds."""
 
     id: str
-    x: _Length = 0.0
-    y: _Length = 0.0
+    x: Length = 0.0
+    y: Length = 0.0
     speed_bounds: tuple[_PositiveSpeed, _PositiveSpeed] = (to_si("1 mph", "speed"), to_si("150 mph", "speed"))
 
     @field_validator("speed_bounds")
@@ -117,7 +107,7 @@ class SolveVehicleSpec(_Strict):
         return value
 
 
-class SolveSection(_Strict):
+class SolveSection(Strict):
     """The ``[solve]`` table: the unknowns, the impact positions, the priors and the error models.
 
     ``truth`` (synthetic cases only) records the values the evidence was simulated from, by unknown
@@ -165,7 +155,7 @@ class SolveSection(_Strict):
         return self
 
 
-class EdrRecord(_Strict):
+class EdrRecord(Strict):
     """One event-data-recorder reading: pre-crash speed and/or delta-V, each with its error.
 
     ``speed`` is taken as the speed at impact (the last pre-crash sample); ``delta_v`` is the
@@ -174,9 +164,9 @@ class EdrRecord(_Strict):
     """
 
     vehicle: str
-    speed: _Speed | None = None
+    speed: Speed | None = None
     speed_sd: _PositiveSpeed = to_si("1.5 mph", "speed")
-    delta_v: _Speed | None = None
+    delta_v: Speed | None = None
     delta_v_sd: _PositiveSpeed = to_si("2 mph", "speed")
     delta_v_component: Literal["longitudinal", "magnitude"] = "longitudinal"
     source: str = ""
