@@ -32,7 +32,7 @@ import invrecon  # noqa: F401  (float64 on)
 from invrecon.case import parse_case
 from invrecon.case_crush import analyse_vehicle
 from invrecon.inverse import build_problem, predict
-from invrecon.units import FOOT, POUND_FORCE, to_si
+from invrecon.units import FOOT, POUND_FORCE
 
 CASES = Path(__file__).resolve().parents[1] / "cases"
 
@@ -235,17 +235,6 @@ SHAPES = {
 }
 
 
-def truth_theta(problem) -> jnp.ndarray:
-    """The unknowns' true values [SI], from ``[solve.truth]``."""
-    truth = problem.case.solve.truth
-    return jnp.array(
-        [
-            to_si(truth[u.name], "speed") if isinstance(truth[u.name], str) else float(truth[u.name])
-            for u in problem.unknowns
-        ]
-    )
-
-
 def _depths(values_in: list[float]) -> str:
     return ", ".join(f'"{v:.2f} in"' for v in values_in)
 
@@ -276,7 +265,7 @@ def make(spec) -> str:
     placeholder_crush = {vid: _depths([10.0 * s for s in shape]) for vid, shape in shapes.items()}
     data = tomllib.loads(_fill(spec, placeholder_rest, placeholder_crush))
     problem = build_problem(parse_case(data, name))
-    prediction = predict(problem.structure, problem.known, truth_theta(problem))
+    prediction = predict(problem.structure, problem.known, problem.truth())
     if not bool(np.all(np.asarray(prediction.stopped))):
         raise RuntimeError(f"{name}: a vehicle does not stop within simulation.max_time")
     normal = float(prediction.impact.energy_loss_normal)
@@ -303,7 +292,7 @@ def make(spec) -> str:
 def check(text: str, name: str) -> None:
     """Reload a written case: its rest is the forward chain at the truth, its crush the normal loss."""
     problem = build_problem(parse_case(tomllib.loads(text), name))
-    prediction = predict(problem.structure, problem.known, truth_theta(problem))
+    prediction = predict(problem.structure, problem.known, problem.truth())
     difference = np.asarray(prediction.rest) - np.asarray(problem.evidence.rest)
     assert np.max(np.abs(difference[:, :2])) < 0.006 * FOOT, name
     assert np.max(np.abs(difference[:, 2])) < math.radians(0.006), name

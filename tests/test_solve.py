@@ -42,21 +42,13 @@ def solved(problem):
     return solve_problem(problem, "optax")
 
 
-def _truth(problem):
-    values = []
-    for u in problem.unknowns:
-        v = problem.case.solve.truth[u.name]
-        values.append(to_si(v, "speed") if isinstance(v, str) else float(v))
-    return jnp.array(values)
-
-
 def _data(case):
     return tomllib.loads(INTERSECTION.read_text(encoding="utf-8"))
 
 
 def test_rest_evidence_is_invrecons_forward_simulation(problem):
     # The file's rest positions are the forward chain at the truth, rounded to 0.01 ft and 0.01 deg.
-    prediction = predict(problem.structure, problem.known, _truth(problem))
+    prediction = predict(problem.structure, problem.known, problem.truth())
     assert bool(np.all(np.asarray(prediction.stopped)))
     measured = np.asarray(problem.evidence.rest)
     difference = np.asarray(prediction.rest) - measured
@@ -65,7 +57,7 @@ def test_rest_evidence_is_invrecons_forward_simulation(problem):
 
 
 def test_crush_profiles_match_the_worksheets_normal_energy_loss(problem):
-    prediction = predict(problem.structure, problem.known, _truth(problem))
+    prediction = predict(problem.structure, problem.known, problem.truth())
     normal = float(prediction.impact.energy_loss_normal)
     # SEED_VALUES section 2: normal (crush) loss 59,382.3 ft*lb; profiles to 0.01 in.
     assert normal / (FOOT * POUND_FORCE) == pytest.approx(59382.3, rel=2e-4)
@@ -73,7 +65,7 @@ def test_crush_profiles_match_the_worksheets_normal_energy_loss(problem):
 
 
 def test_heading_residual_is_modulo_360_and_smooth(problem):
-    theta = _truth(problem)
+    theta = problem.truth()
     base = residuals(problem.structure, problem.known, problem.evidence, theta)
     turned = jax.tree_util.tree_map(lambda a: a, problem.evidence)
     turned = type(turned)(**{**turned.__dict__, "rest": turned.rest.at[:, 2].add(2.0 * math.pi)})

@@ -25,7 +25,6 @@ from invrecon.inverse.problem import impact_at
 from invrecon.inverse.result import Z95, laplace_covariance
 from invrecon.inverse.solvers import least_squares_batch
 from invrecon.models.impact import crash_linear_momentum
-from invrecon.units import to_si
 
 from .conftest import CASES
 
@@ -41,15 +40,6 @@ COVERAGE_ITERATIONS = 8
 lane stops and on 2 CPU cores a lane's evaluation costs as much as a single solve's (about 0.13 s),
 so the cap sets the study's cost; from the truth the lanes need 6.5 iterations on average to meet the
 strict cost tolerance, by which point their steps are far below the intervals' widths."""
-
-
-def truth_theta(problem):
-    """The unknowns' true values [SI], from the case's ``[solve.truth]``."""
-    values = []
-    for u in problem.unknowns:
-        v = problem.case.solve.truth[u.name]
-        values.append(to_si(v, "speed") if isinstance(v, str) else float(v))
-    return jnp.array(values)
 
 
 def _data(path):
@@ -77,7 +67,7 @@ def _speed_slots(problem):
 @pytest.mark.parametrize("key", list(SYNTHETIC))
 def test_noise_free_round_trip_recovers_the_true_speeds(solved, problems, key):
     result, problem = solved[key], problems[key]
-    truth = np.asarray(truth_theta(problem))
+    truth = np.asarray(problem.truth())
     assert result.converged and result.fit_ok, result.message
     # The evidence is the forward model at the truth (rounded to 0.01 ft, 0.01 deg, 0.01 in): the
     # optimum fits it to far below one standard deviation per residual.
@@ -101,7 +91,7 @@ def test_crash3_rear_end_within_15_percent(problems):
     estimate = crash3_estimate(problem)
     assert estimate.method == "SPIN2 + damage delta-V"
     assert estimate.condition_number > 10.0
-    truth = np.asarray(truth_theta(problem))[:2]
+    truth = np.asarray(problem.truth())[:2]
     np.testing.assert_allclose(estimate.impact_speed, truth, rtol=0.15)
 
 
@@ -116,7 +106,7 @@ def test_crash3_oblique_error_comes_from_spin2_not_the_momentum_split(problems):
     separation velocities the same momentum step recovers the true speeds.
     """
     problem = problems["oblique"]
-    truth = np.asarray(truth_theta(problem))
+    truth = np.asarray(problem.truth())
     estimate = crash3_estimate(problem)
     assert estimate.method == "SPIN2 + linear momentum"
     _, impact = impact_at(problem.structure, problem.known, jnp.asarray(truth))
@@ -204,7 +194,7 @@ def test_laplace_intervals_cover_the_true_speeds(problems):
     crash3 start is not used: on this case it is 13 to 19 % off (see the crash3 test above).
     """
     problem = problems["oblique"]
-    truth = truth_theta(problem)
+    truth = problem.truth()
     rng = np.random.default_rng(20240505)
     evidence = _noisy_evidence(problem, truth, rng, REPLICATIONS)
     starts = jnp.broadcast_to(truth, (REPLICATIONS, truth.shape[0]))

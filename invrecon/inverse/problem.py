@@ -325,6 +325,19 @@ class Problem:
         """Position of an unknown in theta."""
         return self.names.index(name)
 
+    def truth(self) -> Array:
+        """The unknowns' true values [SI] from a synthetic case's ``[solve.truth]``, in theta's order.
+
+        A string is a speed with its unit ("50 mph"); a number is SI.
+        """
+        recorded = self.case.solve.truth
+        missing = [name for name in self.names if name not in recorded]
+        if missing:
+            raise ValueError(f"solve.truth: no value for {', '.join(missing)}")
+        return jnp.array(
+            [to_si(v, "speed") if isinstance(v, str) else float(v) for v in (recorded[n] for n in self.names)]
+        )
+
 
 def _quantity(value, kind: str, field: str) -> float:
     if isinstance(value, str):
