@@ -3,14 +3,16 @@
 Measures, in one run on this machine, after compilation (reported separately, once per problem
 structure):
 
-- ``solve_problem(problem, method)`` for each method: ``optax`` (the crash3 start to convergence, then
-  the secondary starts that look for another basin), ``casadi`` (IPOPT from the crash3 start) and
-  ``crash3`` (the closed form alone), each with its Laplace intervals and diagnostics;
+- ``solve_problem(problem, method)`` for each method: ``optax`` (the crash3 start to convergence and,
+  in parallel threads, the secondary start that looks for another basin; the case's ``solve.starts``
+  = 2, and again with 3), ``casadi`` (IPOPT from the crash3 start) and ``crash3`` (SPIN2, the
+  trajectory option and the momentum split), each with its Laplace intervals and diagnostics;
 - the optax + Levenberg-Marquardt main start alone (one start from the crash3 estimate, no basin
-  search), the path to the "full two-vehicle solve in under 2 s" goal;
-- the number of forward evaluations each used: Levenberg-Marquardt residual-and-Jacobian evaluations
-  (all starts), IPOPT callback calls with the residual-and-Jacobian and residual-only JAX evaluations
-  behind them;
+  search), unbatched (a rejected trial costs residuals only) against the same start under ``vmap``
+  (the baseline: there the Jacobian is evaluated at every trial);
+- the number of forward evaluations each used: Levenberg-Marquardt residual-and-Jacobian and
+  residual-only evaluations (all starts), IPOPT callback calls with the residual-and-Jacobian and
+  residual-only JAX evaluations behind them;
 - the impact speeds each method reaches.
 
 Times are medians of ``--repeats`` warm calls. Run: ``python benchmarks/solve.py [--repeats 3]``.
@@ -34,6 +36,7 @@ from invrecon.case import load_case
 from invrecon.inverse import build_problem, crash3_estimate, multi_start, solve_problem
 from invrecon.inverse.casadi_solver import solve_casadi
 from invrecon.inverse.problem import SPEED_KIND
+from invrecon.inverse.solvers import solve_starts
 
 CASE = Path(__file__).resolve().parents[1] / "cases" / "intersection_honda_crownvic.toml"
 
@@ -80,19 +83,27 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3, help="warm repeats of each timing (median)")
     args = parser.parse_args()
 
-    problem = build_problem(load_case(CASE))
+    case = load_case(CASE)
+    problem = build_problem(case)
+    three = build_problem(case.model_copy(update={"solve": case.solve.model_copy(update={"starts": 3})}))
     start = crash3_start(problem)
+    limit = problem.case.solve.max_iterations
     rows = []
 
     def main_start():
+        return jax.block_until_ready(solve_starts(problem, start[None, :], [limit]))
+
+    def main_start_vmapped():
         return jax.block_until_ready(multi_start(problem, jnp.asarray(start[None, :])))
 
     # Compilation (first calls), once per problem structure.
     _, compile_crash3 = timed(lambda: crash3_estimate(problem))
     _, compile_lm = timed(main_start)
+    _, compile_vmapped = timed(main_start_vmapped)
     _, compile_optax = timed(lambda: solve_problem(problem, "optax"))
     _, compile_casadi = timed(lambda: solve_casadi(problem, start))
     rows.append(("compile + first run: Levenberg-Marquardt (one start)", f"{compile_lm:.1f} s"))
+    rows.append(("compile + first run: Levenberg-Marquardt under vmap", f"{compile_vmapped:.1f} s"))
     rows.append(
         ("compile + first run: solve_problem optax (secondary starts, intervals)", f"{compile_optax:.1f} s")
     )
@@ -100,27 +111,45 @@ def main() -> None:
     rows.append(("first run: crash3 (no compilation)", f"{compile_crash3 * 1e3:.1f} ms"))
 
     lm, t_lm = median_time(main_start, args.repeats)
+    vmapped, t_vmapped = median_time(main_start_vmapped, args.repeats)
     optax_result, t_optax = median_time(lambda: solve_problem(problem, "optax"), args.repeats)
+    optax_three, t_three = median_time(lambda: solve_problem(three, "optax"), args.repeats)
     ipopt, t_ipopt = median_time(lambda: solve_casadi(problem, start), args.repeats)
     casadi_result, t_casadi = median_time(lambda: solve_problem(problem, "casadi"), args.repeats)
     _, t_crash3 = median_time(lambda: solve_problem(problem, "crash3"), max(args.repeats, 10))
     estimate, t_estimate = median_time(lambda: crash3_estimate(problem), max(args.repeats, 10))
 
     goal = f"goal < {GOAL_FULL_SOLVE:g} s"
+
+    def lm_counts(result, k=0):
+        jacobians = int(result.jacobian_evaluations[k])
+        return f"{jacobians} r+J and {int(result.evaluations[k]) - jacobians} r-only evaluations"
+
     rows.append(
         (
             "optax + LM main start alone (crash3 start, no basin search)",
             f"{t_lm:.2f} s ({goal}: {'met' if t_lm < GOAL_FULL_SOLVE else 'not met'}); "
-            f"{int(lm.evaluations[0])} r+J evaluations, {int(lm.iterations[0])} LM iterations",
+            f"{lm_counts(lm)}, {int(lm.iterations[0])} LM iterations",
         )
     )
     rows.append(
         (
-            "solve_problem optax (main + secondary starts, intervals)",
-            f"{t_optax:.2f} s ({goal}: {'met' if t_optax < GOAL_FULL_SOLVE else 'not met'}); "
-            f"{optax_result.evaluations} r+J evaluations over {problem.case.solve.starts} starts",
+            "baseline: the same start under vmap (J at every trial)",
+            f"{t_vmapped:.2f} s ({t_vmapped / t_lm:.2f}x the unbatched time); {lm_counts(vmapped)}",
         )
     )
+    for label, result, seconds, starts in (
+        ("solve_problem optax (main + secondary start, intervals)", optax_result, t_optax, problem),
+        ("solve_problem optax with solve.starts = 3", optax_three, t_three, three),
+    ):
+        rows.append(
+            (
+                label,
+                f"{seconds:.2f} s ({goal}: {'met' if seconds < GOAL_FULL_SOLVE else 'not met'}); "
+                f"{result.evaluations} r+J and {result.residual_evaluations} r-only evaluations over "
+                f"{starts.case.solve.starts} starts",
+            )
+        )
     rows.append(
         (
             "IPOPT alone (solve_casadi, crash3 start)",
@@ -137,7 +166,7 @@ def main() -> None:
     )
     rows.append(
         (
-            "crash3_estimate (closed form)",
+            "crash3_estimate (SPIN2, trajectory option, momentum)",
             f"{t_estimate * 1e3:.1f} ms (goal < {GOAL_CRASH3 * 1e3:g} ms: "
             f"{'met' if t_estimate < GOAL_CRASH3 else 'not met'}); "
             f"solve_problem crash3 {t_crash3 * 1e3:.1f} ms",
@@ -149,7 +178,15 @@ def main() -> None:
     )
     rows.append(("impact speeds (m/s): optax", _speeds(optax_result.theta, problem)))
     rows.append(("impact speeds (m/s): casadi", _speeds(casadi_result.theta, problem)))
-    rows.append(("impact speeds (m/s): crash3", ", ".join(f"{s:.4f}" for s in estimate.impact_speed)))
+    rows.append(
+        (
+            "impact speeds (m/s): crash3",
+            ", ".join(f"{s:.4f}" for s in estimate.impact_speed)
+            + f" ({estimate.method}; trajectory option iterations "
+            + ", ".join(str(int(k)) for k in estimate.trajectory_iterations)
+            + ")",
+        )
+    )
     rows.append(("largest optax-casadi speed difference", f"{difference * 100:.3f} %"))
     rows.append(
         (

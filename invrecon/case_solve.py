@@ -119,7 +119,7 @@ class SolveSection(Strict):
     priors: dict[str, PriorSpec] = {}
     surface: str | None = None
     crush_energy_sd: Annotated[float, Gt(0.0), Le(2.0)] = 0.15
-    starts: Annotated[int, Ge(1), Le(64)] = 3
+    starts: Annotated[int, Ge(1), Le(64)] = 2
     max_iterations: Annotated[int, Ge(5), Le(1000)] = 60
     truth: dict[str, float | str] = {}
 

@@ -84,6 +84,7 @@ def result_payload(result) -> dict:
         "crash3": crash3,
         "iterations": result.iterations,
         "evaluations": result.evaluations,
+        "residual_evaluations": result.residual_evaluations,
     }
 
 

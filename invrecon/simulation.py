@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -138,24 +139,32 @@ def deceleration_fraction(spec: VehicleSpec, friction: float) -> float:
     return float(np.dot(shares, loads) / loads.sum())
 
 
-def spin2_to_rest(case: Case, spec: VehicleSpec, x: float, y: float, heading: float) -> Spin2Separation:
-    """SPIN2 separation velocities of ``spec`` from (x [m], y [m], heading [rad]) to its rest evidence.
+class Spin2Parameters(NamedTuple):
+    """SPIN2's vehicle and road inputs [SI]: a + b, k^2, mu and theta."""
 
-    The wheelbase and k^2 come from the vehicle, mu from the scene and tire, theta from
-    :func:`deceleration_fraction`.
-    """
+    wheelbase: float
+    radius_of_gyration_squared: float
+    friction: float
+    deceleration_fraction: float
+
+
+def spin2_parameters(case: Case, spec: VehicleSpec) -> Spin2Parameters:
+    """The wheelbase and k^2 of the vehicle, mu from the scene and tire, theta from
+    :func:`deceleration_fraction`."""
     vehicle = spec.to_vehicle()
-    return spin2_separation(
-        x,
-        y,
-        heading,
-        spec.rest.x,
-        spec.rest.y,
-        spec.rest.heading,
+    return Spin2Parameters(
         float(vehicle.wheelbase),
         float(vehicle.radius_of_gyration_squared),
         case.scene.friction * spec.tires.friction_multiplier,
         deceleration_fraction(spec, case.scene.friction),
+    )
+
+
+def spin2_to_rest(case: Case, spec: VehicleSpec, x: float, y: float, heading: float) -> Spin2Separation:
+    """SPIN2 separation velocities of ``spec`` from (x [m], y [m], heading [rad]) to its rest evidence,
+    with :func:`spin2_parameters`."""
+    return spin2_separation(
+        x, y, heading, spec.rest.x, spec.rest.y, spec.rest.heading, *spin2_parameters(case, spec)
     )
 
 

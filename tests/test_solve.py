@@ -4,6 +4,7 @@ The optax solve compiles once (about 40 s on 2 cores) and is shared by the tests
 fixture; the other tests use the cheap parts (residuals, the closed form, the schema).
 """
 
+import itertools
 import json
 import math
 import tomllib
@@ -14,11 +15,14 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from invrecon.case import CaseError, load_case, parse_case
+from invrecon.case import CaseError, SeparationSpec, load_case, parse_case
 from invrecon.cli import app
 from invrecon.inverse import build_problem, crash3_estimate, predict, residuals, solve_problem
-from invrecon.inverse.result import laplace_covariance
+from invrecon.inverse.crash3 import turn_variants
+from invrecon.inverse.result import _screened_starts, laplace_covariance
+from invrecon.inverse.solvers import _distance_to_minimum
 from invrecon.priors import friction_prior, yaw_inertia_prior
+from invrecon.simulation import simulate_vehicle
 from invrecon.units import FOOT, POUND_FORCE, to_si
 
 from .conftest import CASES
@@ -110,9 +114,44 @@ def test_intervals_are_ordered_and_narrower_than_the_priors(solved, problem):
 
 def test_crash3_first_estimate_within_15_percent(problem):
     estimate = crash3_estimate(problem)
-    assert estimate.method == "SPIN2 + linear momentum"
+    assert estimate.method == "SPIN2 + trajectory option + linear momentum"
+    assert estimate.trajectory_converged.all()
     np.testing.assert_allclose(estimate.impact_speed, TRUE_SPEED, rtol=0.15)
+    # Measured: 0.03 % and 0.07 %; the remaining bar is the case's rounding and the priors.
+    np.testing.assert_allclose(estimate.impact_speed, TRUE_SPEED, rtol=0.01)
     assert estimate.damage_delta_v is not None and np.all(estimate.damage_delta_v > 0)
+
+
+def test_trajectory_option_separation_reaches_the_measured_rest(problem):
+    """An independent check of the option's answer: simulate_vehicle from its separation velocities."""
+    estimate = crash3_estimate(problem)
+    for i, vid in enumerate(problem.vehicle_ids):
+        spec = problem.case.vehicle(vid)
+        c, s = math.cos(problem.known.heading[i]), math.sin(problem.known.heading[i])
+        vx, vy = estimate.separation_velocity[i]
+        separation = SeparationSpec(
+            x=float(problem.known.position[i, 0]),
+            y=float(problem.known.position[i, 1]),
+            heading=float(problem.known.heading[i]),
+            forward_velocity=float(vx * c + vy * s),
+            lateral_velocity=float(-vx * s + vy * c),
+            yaw_rate=float(estimate.separation_yaw_rate[i]),
+        )
+        run = simulate_vehicle(problem.case, spec.model_copy(update={"separation": separation}))
+        assert abs(run.rest_x - spec.rest.x) < 0.1 * spec.rest.x_sd + 1e-6, vid
+        assert abs(run.rest_y - spec.rest.y) < 0.1 * spec.rest.y_sd + 1e-6, vid
+        assert abs(run.rest_heading - spec.rest.heading) < 0.1 * spec.rest.heading_sd + 1e-6, vid
+    # SPIN2 alone is further off; the option moved the velocities.
+    assert not np.allclose(estimate.spin2_velocity, estimate.separation_velocity, rtol=1e-3)
+
+
+def test_turn_variants_are_the_neighbouring_turn_counts(problem):
+    estimate = crash3_estimate(problem)
+    variants = dict(turn_variants(problem, estimate))
+    assert (0, 0) not in variants and set(variants) <= set(itertools.product((-1, 0, 1), repeat=2))
+    assert len(variants) >= 4
+    for turns, speeds in variants.items():
+        assert np.all(np.isfinite(speeds)) and not np.allclose(speeds, estimate.impact_speed), turns
 
 
 def test_payload_has_the_documented_keys(solved):
@@ -130,6 +169,38 @@ def test_payload_has_the_documented_keys(solved):
     assert accord["ees_mps"]["lo"] is None and accord["ees_mps"]["value"] > 0
     assert set(payload["unknowns"]) == set(solved.unknowns)
     assert payload["vehicles"]["accord"]["rest_fit"]["miss_m"] < 0.05
+    assert payload["evaluations"] >= 2 and payload["residual_evaluations"] >= 0
+
+
+def test_the_secondary_start_is_seeded_by_another_turn_count(solved, problem):
+    # The default solve.starts = 2: the crash3 start and one seed, the best-fitting neighbouring turn
+    # count (its objective within SEED_OBJECTIVE_RATIO of the main start's).
+    assert "best of 2 starts" in solved.message
+    estimate = crash3_estimate(problem)
+    start = np.array(problem.start, dtype=float)
+    start[:2] = estimate.impact_speed
+    seeds = _screened_starts(problem, estimate, start, [0, 1], 3)
+    variants = [speeds for _, speeds in turn_variants(problem, estimate)]
+    assert 1 <= len(seeds) <= 3
+    for seed in seeds:
+        assert any(np.allclose(seed[:2], speeds) for speeds in variants)
+        np.testing.assert_array_equal(seed[2:], start[2:])
+
+
+def test_distance_to_minimum_is_the_gauss_newton_decrease():
+    # Linear least squares r = A z - b: the EDM is exactly cost(z) - cost(z*).
+    rng = np.random.default_rng(0)
+    A, b, z = rng.normal(size=(7, 3)), rng.normal(size=7), rng.normal(size=3)
+    optimum = np.linalg.lstsq(A, b, rcond=None)[0]
+
+    def cost(x):
+        return 0.5 * np.sum((A @ x - b) ** 2)
+
+    edm = _distance_to_minimum(jnp.asarray(A.T @ (A @ z - b)), jnp.asarray(A))
+    assert float(edm) == pytest.approx(cost(z) - cost(optimum), rel=1e-9)
+    # A singular J^T J (two equal columns) gives a finite EDM, not NaN.
+    singular = np.concatenate([A[:, :2], A[:, :1]], axis=1)
+    assert np.isfinite(float(_distance_to_minimum(jnp.asarray(singular.T @ b), jnp.asarray(singular))))
 
 
 def test_identifiability_warning_names_the_undetermined_unknown(problem):

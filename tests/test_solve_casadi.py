@@ -41,15 +41,18 @@ def casadi_result(problem):
 def test_casadi_is_a_method():
     assert "casadi" in METHODS
     options = ipopt_options()
-    assert options["ipopt"]["hessian_approximation"] == "limited-memory"
+    assert options["ipopt"]["hessian_approximation"] == "exact"  # the Gauss-Newton J^T J
     assert options["ipopt"]["print_level"] == 0 and options["print_time"] is False
 
 
 def test_casadi_reports_its_method_and_convergence(casadi_result):
     assert casadi_result.method == "casadi"
     assert casadi_result.converged and casadi_result.fit_ok
-    assert "IPOPT converged: Solve_Succeeded" in casadi_result.message
-    # Limited-memory BFGS, not finite differences: a few hundred evaluations at most.
+    # IPOPT's two success statuses (the second: acceptable_tol met for 15 iterations in a row).
+    assert casadi_result.message.startswith(
+        ("IPOPT converged: Solve_Succeeded", "IPOPT converged: Solved_To_Acceptable_Level")
+    )
+    # Gauss-Newton Hessian from the same evaluations, not finite differences: one Jacobian per iteration.
     assert 0 < casadi_result.iterations < casadi_solver.MAX_ITERATIONS
     assert casadi_result.evaluations <= casadi_result.iterations + 2
 

@@ -89,40 +89,35 @@ def test_crash3_rear_end_within_15_percent(problems):
     # delta-V branch is used (all four wheels locked: SPIN2's separation speeds are within 0.5 %).
     problem = problems["rear_end"]
     estimate = crash3_estimate(problem)
-    assert estimate.method == "SPIN2 + damage delta-V"
+    assert estimate.method == "SPIN2 + trajectory option + damage delta-V"
     assert estimate.condition_number > 10.0
     truth = np.asarray(problem.truth())[:2]
     np.testing.assert_allclose(estimate.impact_speed, truth, rtol=0.15)
 
 
-def test_crash3_oblique_error_comes_from_spin2_not_the_momentum_split(problems):
-    """crash3 on the oblique case does not meet 15 % (measured: +12.7 % Accord, +18.8 % Ford).
+def test_crash3_oblique_within_15_percent_through_the_trajectory_option(problems):
+    """SPIN2 alone misses the oblique case; CRASH3's trajectory option brings it within 15 %.
 
-    The linear momentum solution (condition number 1.7) is exact given the separation velocities;
-    the error is SPIN2's: both cars rotate little (231 and 207 deg) and then roll out on mostly free
-    wheels (SPIN2 deceleration fraction 0.29 and 0.31), where SPIN2 over-estimates the separation
-    speeds by 14 to 18 % (it is within 5 % on the intersection case, 905 deg of spin on the same
-    wheels, and within 0.5 % on the rear-end, all wheels locked). With the forward model's true
-    separation velocities the same momentum step recovers the true speeds.
+    Both cars rotate little (231 and 207 deg) and then roll out on mostly free wheels (SPIN2
+    deceleration fraction 0.29 and 0.31), where SPIN2 over-estimates the separation speeds by 14 to
+    18 % and the impact speeds by 13 to 19 %. The trajectory option's separation velocities are the
+    forward model's, so the momentum split (condition number 1.7) recovers the true speeds.
     """
     problem = problems["oblique"]
     truth = np.asarray(problem.truth())
     estimate = crash3_estimate(problem)
-    assert estimate.method == "SPIN2 + linear momentum"
+    assert estimate.method == "SPIN2 + trajectory option + linear momentum"
+    np.testing.assert_allclose(estimate.impact_speed, truth[:2], rtol=0.15)
+    np.testing.assert_allclose(estimate.impact_speed, truth[:2], rtol=0.01)  # measured: 0.11 %, 0.01 %
     _, impact = impact_at(problem.structure, problem.known, jnp.asarray(truth))
     true_separation = np.asarray(impact.post_velocity)
-    directions = np.asarray(problem.known.direction)
-    masses = np.asarray(problem.known.mass)
-    exact = crash_linear_momentum(
-        masses[0], masses[1], directions[0], directions[1], true_separation[0], true_separation[1]
-    )
-    np.testing.assert_allclose(np.asarray(exact.impact_speed), truth[:2], rtol=1e-6)
-    spin2_error = np.linalg.norm(estimate.separation_velocity, axis=1) / np.linalg.norm(
-        true_separation, axis=1
-    )
-    assert np.all(spin2_error > 1.10)  # SPIN2 is the part that misses
-    speed_error = estimate.impact_speed / truth[:2] - 1.0
-    assert np.all(speed_error > 0.0) and np.max(speed_error) > 0.15
+    np.testing.assert_allclose(estimate.separation_velocity, true_separation, rtol=0.02)
+    spin2_error = np.linalg.norm(estimate.spin2_velocity, axis=1) / np.linalg.norm(true_separation, axis=1)
+    assert np.all(spin2_error > 1.10)  # SPIN2 alone is the part that misses
+    spin2_speeds = crash_linear_momentum(
+        *np.asarray(problem.known.mass), *np.asarray(problem.known.direction), *estimate.spin2_velocity
+    ).impact_speed
+    assert np.max(np.asarray(spin2_speeds) / truth[:2] - 1.0) > 0.15
 
 
 # --------------------------------------------------------------------------------------------------

@@ -5,9 +5,12 @@ The physics exists once: a :class:`casadi.Callback` evaluates the objective
 function, and its Jacobian (the gradient row ``(J^T r)^T``) is a second callback that reads the same
 JAX evaluation. The residuals and their forward-mode Jacobian
 (:func:`invrecon.inverse.solvers.residuals_and_jacobian`) are computed together and kept for the last
-point, so that the objective and the gradient at one point cost one evaluation. IPOPT runs with a
-limited-memory (L-BFGS) Hessian: the exact Hessian would need second derivatives through the
-trajectory, which CasADi would otherwise take by finite differences of the callback.
+point, so that the objective and the gradient at one point cost one evaluation. IPOPT's "exact"
+Hessian is the Gauss-Newton ``J^T J`` from the same evaluation (a third callback, the gradient's
+Jacobian): no second derivatives through the trajectory, and IPOPT's steps are then
+Levenberg-Marquardt's model steps. A limited-memory (L-BFGS) Hessian needed 70 iterations on the
+intersection case and stalled, from the crash3 start, in a shallow neighbouring minimum whose kinks (the
+trajectories' fixed steps) its line search could not pass.
 
 As in :func:`invrecon.inverse.solvers.least_squares`, the search runs on the scaled unknowns
 ``z = theta / scale`` (one unit = the unknown's typical uncertainty), inside the scaled bounds.
@@ -33,7 +36,7 @@ from invrecon.inverse.problem import Problem, residuals
 from invrecon.inverse.solvers import residuals_and_jacobian
 
 MAX_ITERATIONS = 200
-"""IPOPT iterations at most (L-BFGS needs more iterations than Levenberg-Marquardt)."""
+"""IPOPT iterations at most."""
 
 TOLERANCE = 1e-6
 """IPOPT's ``tol``: the scaled optimality error (largest gradient component in the scaled unknowns,
@@ -129,6 +132,7 @@ class _Gradient(casadi.Callback):
     def __init__(self, model: _Model, size: int):
         casadi.Callback.__init__(self)
         self._model, self._size = model, size
+        self._hessians: list[_GaussNewtonHessian] = []
         self.construct("invrecon_gradient", {})
 
     def get_n_in(self):
@@ -147,6 +151,44 @@ class _Gradient(casadi.Callback):
         self._model.callback_calls += 1
         r, J = self._model(np.asarray(arg[0]).ravel())
         return [casadi.DM(J.T @ r).T]
+
+    def has_jacobian(self):
+        return True
+
+    def get_jacobian(self, name, inames, onames, opts):
+        hessian = _GaussNewtonHessian(self._model, self._size)
+        self._hessians.append(hessian)
+        return hessian
+
+
+class _GaussNewtonHessian(casadi.Callback):
+    """The Hessian of f as IPOPT's exact Hessian: J^T J (Gauss-Newton), inputs (z, f, g).
+
+    CasADi's Jacobian of :class:`_Gradient`: d g / d z, and d g / d f = 0.
+    """
+
+    def __init__(self, model: _Model, size: int):
+        casadi.Callback.__init__(self)
+        self._model, self._size = model, size
+        self.construct("invrecon_gauss_newton", {})
+
+    def get_n_in(self):
+        return 3
+
+    def get_n_out(self):
+        return 2
+
+    def get_sparsity_in(self, i):
+        shapes = [(self._size, 1), (1, 1), (1, self._size)]
+        return casadi.Sparsity.dense(*shapes[i])
+
+    def get_sparsity_out(self, i):
+        return casadi.Sparsity.dense(self._size, self._size) if i == 0 else casadi.Sparsity(self._size, 1)
+
+    def eval(self, arg):
+        self._model.callback_calls += 1
+        _, J = self._model(np.asarray(arg[0]).ravel())
+        return [casadi.DM(J.T @ J), casadi.DM(self._size, 1)]
 
 
 class _Objective(casadi.Callback):
@@ -193,7 +235,7 @@ def ipopt_options(max_iterations: int = MAX_ITERATIONS) -> dict:
         "ipopt": {
             "print_level": 0,
             "sb": "yes",
-            "hessian_approximation": "limited-memory",
+            "hessian_approximation": "exact",
             "tol": TOLERANCE,
             "acceptable_tol": ACCEPTABLE_TOLERANCE,
             "max_iter": int(max_iterations),
@@ -219,7 +261,7 @@ def solve_casadi(problem: Problem, start, max_iterations: int | None = None) -> 
     -----
     IPOPT solves :math:`\\min_z \\tfrac12 |r(z s)|^2` subject to :math:`l/s \\le z \\le u/s` (``s`` =
     ``problem.scale``) with the gradient :math:`J^T r`, ``J = dr/dz`` from JAX in forward mode, and an
-    L-BFGS Hessian (``hessian_approximation = limited-memory``).
+    the Gauss-Newton Hessian :math:`J^T J` as IPOPT's exact one (``hessian_approximation = exact``).
     """
     scale = np.asarray(problem.scale, dtype=float)
     lower = np.asarray(problem.lower, dtype=float) / scale

@@ -1,8 +1,14 @@
-"""The closed-form first estimate (``--method crash3``): SPIN2 separation velocities, then momentum.
+"""The first estimate (``--method crash3``): SPIN2 separation velocities, trajectory option, momentum.
 
 Seed 001: SPIN2 (Marquard) gives each vehicle's separation velocity from its path from the impact
-position to rest; the CRASH linear momentum solution splits the total separation momentum along the
-two approach directions. Where those are too close to parallel (condition number above
+position to rest. CRASH3's trajectory simulation option (seed 001, "Trajectory Simulation Option")
+then adjusts those velocities until a time-history simulation of each spin-out ends at the measured
+rest: here Broyden's method on invrecon's own trajectory model, started from SPIN2 with the inverse
+of SPIN2's Jacobian as its first matrix, so that each iteration costs one simulation per vehicle.
+Where it does not converge, SPIN2's velocities are kept and the estimate says so.
+
+The CRASH linear momentum solution then splits the total separation momentum along the two approach
+directions. Where those are too close to parallel (condition number above
 :data:`invrecon.models.impact.MAX_CONDITION_NUMBER`: rear-end and head-on collisions), each vehicle's
 impact speed is instead its separation velocity less its damage-only delta-V (seed 001, eqs. 35, 36,
 with restitution) along the principal direction of force, projected on its approach direction. The
@@ -12,23 +18,141 @@ damage-only delta-V is reported beside it whenever both vehicles have crush prof
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
+from functools import partial
+from typing import NamedTuple
 
+import jax
+import jax.numpy as jnp
 import numpy as np
+from jax import Array
 
-from invrecon.case_crush import analyse_case
-from invrecon.inverse.problem import Problem
+from invrecon.inverse.problem import Evidence, Known, Problem, Structure, impact_at, spin_out_inputs
 from invrecon.models.impact import MAX_CONDITION_NUMBER, approach_condition_number, crash_linear_momentum
-from invrecon.simulation import spin2_to_rest
+from invrecon.models.spin import spin2_separation
+from invrecon.models.trajectory import PlanarState, rest_state_fast
+
+TRAJECTORY_ITERATIONS = 16
+"""Broyden iterations at most of the trajectory option (one spin-out simulation per vehicle each)."""
+
+TRAJECTORY_TOLERANCE = 0.1
+"""The trajectory option has converged when each vehicle's simulated rest is within this many
+standard deviations of its measured rest, in x, y and heading."""
+
+FIRST_STEP = 0.5
+"""The first Broyden step goes this fraction of the way SPIN2's Jacobian points. Full steps
+overshoot where the rest heading is most sensitive to the yaw rate at separation (a free-rolling
+car that either keeps turning or straightens up); half steps reach the oblique synthetic case's
+crown_victoria in 10 iterations, where full steps do not converge."""
+
+
+class TrajectoryOption(NamedTuple):
+    """Result of :func:`trajectory_option` (leading axis 2: the vehicles).
+
+    ``spin2`` and ``velocity`` are inertial (V_X [m/s], V_Y [m/s], r [rad/s]) at separation: SPIN2's
+    and the adjusted one; ``misfit`` the simulated minus the measured rest (x, y, heading) in
+    standard deviations of the rest evidence, at ``velocity``.
+    """
+
+    spin2: Array
+    velocity: Array
+    misfit: Array
+    iterations: Array
+    converged: Array
+
+
+def spin2_velocity(rest: Array, position: Array, heading: Array, spin2: Array) -> Array:
+    """SPIN2's inertial separation velocity (V_X, V_Y, r) for a rest (x, y, heading) [m, m, rad].
+
+    ``spin2``: (a + b, k^2, mu, theta) as in :func:`invrecon.models.spin.spin2_separation`.
+    """
+    out = spin2_separation(position[0], position[1], heading, rest[0], rest[1], rest[2], *spin2)
+    c, s = jnp.cos(heading), jnp.sin(heading)
+    u, v = out.forward_velocity, out.lateral_velocity
+    return jnp.stack([u * c - v * s, u * s + v * c, out.yaw_rate])
+
+
+@partial(jax.jit, static_argnames=("structure",))
+def trajectory_option(
+    structure: Structure, known: Known, evidence: Evidence, theta: Array, spin2: Array
+) -> TrajectoryOption:
+    """CRASH3's trajectory simulation option: separation velocities whose spin-outs end at the rest.
+
+    Parameters
+    ----------
+    structure, known, evidence : the problem; its vehicles, wheels and road at ``theta`` (the impact
+        speeds in theta are not used).
+    theta : [SI] the unknowns (the starting point of the full solve).
+    spin2 : (2, 4) each vehicle's SPIN2 inputs (a + b [m], k^2 [m^2], mu, theta).
+
+    Returns
+    -------
+    :class:`TrajectoryOption`.
+
+    Notes
+    -----
+    Seed 001, "Trajectory Simulation Option": the USMAC routine in CRASH3 adjusts the SPIN2
+    separation velocities to reduce the errors of the predicted against the actual rest positions.
+    Here each vehicle solves g(w) = (rest(w) - rest_measured) / sd = 0 for w = (V_X, V_Y, r) by
+    Broyden's ("bad") method on the inverse Jacobian H ~ (dg/dw)^-1: w <- w - H g, then
+    H <- H + (dw - H dg) dg^T / (dg^T dg). SPIN2 maps a rest to a separation velocity, so its
+    Jacobian d w_SPIN2 / d rest, times sd and :data:`FIRST_STEP`, is the first H, and w_SPIN2 the
+    start. The rest heading is compared as measured (whole turns count, as in SPIN2).
+    """
+    p, _ = impact_at(structure, known, theta)
+    vehicles, wheels, scene = spin_out_inputs(known, p)
+
+    def one(vehicle, wheel, position, heading, rest, sd, inputs):
+        def misfit(w):
+            initial = PlanarState(
+                x=position[0], y=position[1], heading=heading, velocity_x=w[0], velocity_y=w[1], yaw_rate=w[2]
+            )
+            out = rest_state_fast(vehicle, wheel, scene, initial, structure.settings).state
+            return (jnp.stack([out.x, out.y, out.heading]) - rest) / sd
+
+        def spin(target):
+            return spin2_velocity(target, position, heading, inputs)
+
+        start = spin(rest)
+        inverse = FIRST_STEP * jax.jacfwd(spin)(rest) * sd[None, :]
+
+        def searching(carry):
+            k, _, g, _ = carry
+            return (k < TRAJECTORY_ITERATIONS) & (jnp.max(jnp.abs(g)) > TRAJECTORY_TOLERANCE)
+
+        def broyden(carry):
+            k, w, g, h = carry
+            w_next = w - h @ g
+            g_next = misfit(w_next)
+            dw, dg = w_next - w, g_next - g
+            h = h + jnp.outer(dw - h @ dg, dg) / jnp.maximum(dg @ dg, 1e-30)
+            return k + 1, w_next, g_next, h
+
+        k, w, g, _ = jax.lax.while_loop(searching, broyden, (0, start, misfit(start), inverse))
+        converged = jnp.all(jnp.isfinite(g)) & (jnp.max(jnp.abs(g)) <= TRAJECTORY_TOLERANCE)
+        return TrajectoryOption(start, w, g, k, converged)
+
+    return jax.vmap(one)(
+        vehicles, wheels, known.position, known.heading, evidence.rest, evidence.rest_sd, spin2
+    )
 
 
 @dataclasses.dataclass(frozen=True)
 class Crash3Estimate:
-    """The closed-form estimate (SI): impact speeds, separation velocities, delta-V, the branch used."""
+    """The first estimate (SI): impact speeds, separation velocities, delta-V, the branch used.
+
+    ``separation_velocity`` and ``separation_yaw_rate`` are the trajectory option's where it
+    converged (``trajectory_converged``), else SPIN2's (``spin2_velocity``, ``spin2_yaw_rate``).
+    """
 
     impact_speed: np.ndarray
     separation_velocity: np.ndarray
     separation_yaw_rate: np.ndarray
+    spin2_velocity: np.ndarray
+    spin2_yaw_rate: np.ndarray
+    trajectory_converged: np.ndarray
+    trajectory_iterations: np.ndarray
     delta_v: np.ndarray
     damage_delta_v: np.ndarray | None
     method: str
@@ -36,7 +160,7 @@ class Crash3Estimate:
 
 
 def crash3_estimate(problem: Problem) -> Crash3Estimate:
-    """SPIN2 + linear momentum (or damage delta-V) impact speeds of a problem's two vehicles.
+    """SPIN2 + trajectory option + linear momentum (or damage delta-V) impact speeds.
 
     Raises
     ------
@@ -44,61 +168,96 @@ def crash3_estimate(problem: Problem) -> Crash3Estimate:
         When a vehicle has no rest evidence (SPIN2 needs the path to rest), or the approach
         directions are nearly parallel and the crush profiles of both vehicles are not given.
     """
-    case = problem.case
-    known = problem.known
-    specs = [case.vehicle(i) for i in problem.vehicle_ids]
-    velocities, yaw_rates = [], []
-    for i, spec in enumerate(specs):
-        if spec.rest is None:
+    for vid in problem.vehicle_ids:
+        if problem.case.vehicle(vid).rest is None:
             raise ValueError(
-                f"vehicles (id {spec.id!r}).rest: missing; the crash3 estimate needs both vehicles' rest "
+                f"vehicles (id {vid!r}).rest: missing; the crash3 estimate needs both vehicles' rest "
                 "positions (SPIN2)"
             )
-        heading = float(known.heading[i])
-        out = spin2_to_rest(case, spec, float(known.position[i, 0]), float(known.position[i, 1]), heading)
-        u, v = float(out.forward_velocity), float(out.lateral_velocity)
-        c, s = math.cos(heading), math.sin(heading)
-        velocities.append(np.array([u * c - v * s, u * s + v * c]))
-        yaw_rates.append(float(out.yaw_rate))
+    option = _turned_option(problem, 0)
+    converged = np.asarray(option.converged)
+    refined = np.where(converged[:, None], np.asarray(option.velocity), np.asarray(option.spin2))
+    velocities, yaw_rates = refined[:, :2], refined[:, 2]
+    speeds, delta, split = _momentum_split(problem, velocities)
+    if converged.all():
+        method = f"SPIN2 + trajectory option + {split}"
+    else:
+        missed = ", ".join(v for v, ok in zip(problem.vehicle_ids, converged, strict=True) if not ok)
+        method = f"SPIN2 + {split} (the trajectory option did not converge for {missed})"
+    directions = np.asarray(problem.known.direction)
+    return Crash3Estimate(
+        impact_speed=speeds,
+        separation_velocity=velocities,
+        separation_yaw_rate=yaw_rates,
+        spin2_velocity=np.asarray(option.spin2)[:, :2],
+        spin2_yaw_rate=np.asarray(option.spin2)[:, 2],
+        trajectory_converged=converged,
+        trajectory_iterations=np.asarray(option.iterations),
+        delta_v=np.linalg.norm(delta, axis=-1),
+        damage_delta_v=None if problem.damage_delta_v is None else np.asarray(problem.damage_delta_v),
+        method=method,
+        condition_number=float(approach_condition_number(directions[0], directions[1])),
+    )
+
+
+def turn_variants(problem: Problem, estimate: Crash3Estimate) -> list[tuple[tuple[int, int], np.ndarray]]:
+    """The crash3 impact speeds [m/s] with one turn more or less of either vehicle's rest heading.
+
+    The scene shows each car's final orientation, not how many turns it made: each neighbouring
+    count is a candidate of its own, a start for the search for another basin. Returns
+    ``((turns_1, turns_2), impact_speeds)`` for the eight neighbours of the case's count whose
+    trajectory options converged for both vehicles (two vectorised runs of the option: the
+    vehicles' spin-outs are independent).
+    """
+    if not estimate.trajectory_converged.all():
+        return []
+    base = np.concatenate([estimate.separation_velocity, estimate.separation_yaw_rate[:, None]], axis=1)
+    options = {0: (base, np.ones(2, bool))}
+    for turns in (-1, 1):
+        option = _turned_option(problem, turns)
+        options[turns] = (np.asarray(option.velocity), np.asarray(option.converged))
+    variants = []
+    for turns in itertools.product((-1, 0, 1), repeat=2):
+        if turns == (0, 0) or not all(options[t][1][i] for i, t in enumerate(turns)):
+            continue
+        velocities = np.array([options[t][0][i, :2] for i, t in enumerate(turns)])
+        variants.append((turns, _momentum_split(problem, velocities)[0]))
+    return variants
+
+
+def _turned_option(problem: Problem, turns: int) -> TrajectoryOption:
+    """The trajectory option with ``turns`` whole turns added to both measured rest headings."""
+    evidence = problem.evidence
+    turned = dataclasses.replace(evidence, rest=evidence.rest.at[:, 2].add(2.0 * math.pi * turns))
+    return trajectory_option(problem.structure, problem.known, turned, problem.start, problem.spin2)
+
+
+def _momentum_split(problem: Problem, velocities: np.ndarray) -> tuple[np.ndarray, np.ndarray, str]:
+    """Impact speeds [m/s] and delta-V vectors [m/s] from the separation velocities (2, 2), and the
+    name of the branch: linear momentum, or the damage-only delta-V for near-parallel approaches."""
+    known = problem.known
     masses = np.asarray(known.mass)
     directions = np.asarray(known.direction)
-    damage = None
-    if problem.crush_available:
-        restitution = float(known.restitution)
-        results = analyse_case(specs, restitution)
-        damage = np.array([r.delta_v for r in results])
     condition = float(approach_condition_number(directions[0], directions[1]))
     if condition <= MAX_CONDITION_NUMBER:
         solution = crash_linear_momentum(
             masses[0], masses[1], directions[0], directions[1], velocities[0], velocities[1]
         )
-        speeds = np.asarray(solution.impact_speed)
-        delta = np.asarray(solution.delta_v)
-        method = "SPIN2 + linear momentum"
-    else:
-        if damage is None:
-            raise ValueError(
-                "impact.vehicles: the approach directions are nearly parallel (condition number "
-                f"{condition:.3g} > {MAX_CONDITION_NUMBER:g}): the crash3 estimate then needs crush "
-                "profiles on both vehicles ([vehicles.crush])"
-            )
-        speeds, delta = [], []
-        for i, spec in enumerate(specs):
-            pdof = spec.crush.principal_direction()
-            heading = float(known.heading[i])
-            force = -np.array([math.cos(heading + pdof), math.sin(heading + pdof)])
-            change = damage[i] * force
-            approach = np.array([math.cos(directions[i]), math.sin(directions[i])])
-            speeds.append(float(approach @ (velocities[i] - change)))
-            delta.append(change)
-        speeds, delta = np.array(speeds), np.array(delta)
-        method = "SPIN2 + damage delta-V"
-    return Crash3Estimate(
-        impact_speed=speeds,
-        separation_velocity=np.array(velocities),
-        separation_yaw_rate=np.array(yaw_rates),
-        delta_v=np.linalg.norm(delta, axis=-1),
-        damage_delta_v=damage,
-        method=method,
-        condition_number=condition,
-    )
+        return np.asarray(solution.impact_speed), np.asarray(solution.delta_v), "linear momentum"
+    if problem.damage_delta_v is None:
+        raise ValueError(
+            "impact.vehicles: the approach directions are nearly parallel (condition number "
+            f"{condition:.3g} > {MAX_CONDITION_NUMBER:g}): the crash3 estimate then needs crush "
+            "profiles on both vehicles ([vehicles.crush])"
+        )
+    damage = np.asarray(problem.damage_delta_v)
+    speeds, delta = [], []
+    for i, vid in enumerate(problem.vehicle_ids):
+        pdof = problem.case.vehicle(vid).crush.principal_direction()
+        heading = float(known.heading[i])
+        force = -np.array([math.cos(heading + pdof), math.sin(heading + pdof)])
+        change = damage[i] * force
+        approach = np.array([math.cos(directions[i]), math.sin(directions[i])])
+        speeds.append(float(approach @ (velocities[i] - change)))
+        delta.append(change)
+    return np.array(speeds), np.array(delta), "damage delta-V"

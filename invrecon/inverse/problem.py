@@ -25,13 +25,13 @@ import jax.numpy as jnp
 from jax import Array
 
 from invrecon.case import Case
-from invrecon.case_crush import analyse_vehicle
+from invrecon.case_crush import analyse_case, analyse_vehicle
 from invrecon.case_impact import planar_impact_inputs
 from invrecon.case_solve import parse_unknown_name
 from invrecon.models.impact import ImpactVehicle, PlanarImpact, _unrotate, planar_impact
 from invrecon.models.trajectory import PlanarState, Scene, Settings, rest_state_fast
 from invrecon.priors import friction_prior, impact_parameter_prior, yaw_inertia_prior
-from invrecon.simulation import scene_from_case, settings_from_case
+from invrecon.simulation import scene_from_case, settings_from_case, spin2_parameters
 from invrecon.units import STANDARD_GRAVITY, to_si
 from invrecon.vehicle import Vehicle, WheelConditions, pytree
 
@@ -193,6 +193,15 @@ def impact_at(structure: Structure, known: Known, theta: Array) -> tuple[dict[st
     return p, impact
 
 
+def spin_out_inputs(known: Known, p: dict[str, Array]) -> tuple[Vehicle, WheelConditions, Scene]:
+    """The vehicles (leading axis 2), their post-impact wheels and the scene at the parameters ``p``."""
+    vehicles = dataclasses.replace(known.vehicles, mass=p["mass"], yaw_inertia=p["yaw_inertia"])
+    wheels = dataclasses.replace(
+        known.wheels, drag=known.wheels.drag + p["wheel_drag"][:, None] * known.not_locked
+    )
+    return vehicles, wheels, dataclasses.replace(known.scene, friction=p["friction"])
+
+
 def predict(structure: Structure, known: Known, theta: Array) -> Prediction:
     """The forward chain: impact, separation states, rest states and the crush energy at theta.
 
@@ -217,11 +226,7 @@ def predict(structure: Structure, known: Known, theta: Array) -> Prediction:
         velocity_y=impact.post_velocity[:, 1],
         yaw_rate=impact.post_yaw_rate,
     )
-    vehicles = dataclasses.replace(known.vehicles, mass=p["mass"], yaw_inertia=p["yaw_inertia"])
-    wheels = dataclasses.replace(
-        known.wheels, drag=known.wheels.drag + p["wheel_drag"][:, None] * known.not_locked
-    )
-    scene = dataclasses.replace(known.scene, friction=p["friction"])
+    vehicles, wheels, scene = spin_out_inputs(known, p)
 
     def one(vehicle, wheel, initial):
         return rest_state_fast(vehicle, wheel, scene, initial, structure.settings)
@@ -295,6 +300,11 @@ class Problem:
     evidence: Evidence
     crush_available: bool
     notes: tuple[str, ...]
+    spin2: Array
+    """(2, 4) each vehicle's SPIN2 inputs: a + b [m], k^2 [m^2], mu, theta (the crash3 estimate)."""
+    damage_delta_v: Array | None
+    """[m/s] (2,) the damage-only delta-V of each vehicle (with the case's restitution), or None
+    without both crush profiles."""
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -522,6 +532,12 @@ def build_problem(case: Case, settings: Settings | None = None) -> Problem:
         evidence=evidence,
         crush_available=crush_available,
         notes=tuple(notes),
+        spin2=jnp.array([spin2_parameters(case, spec) for spec in specs]),
+        damage_delta_v=(
+            jnp.array([r.delta_v for r in analyse_case(specs, keywords["restitution"])])
+            if crush_available
+            else None
+        ),
     )
 
 

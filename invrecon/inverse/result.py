@@ -13,13 +13,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from concurrent.futures import ThreadPoolExecutor
 from functools import partial
 
 import jax
 import jax.numpy as jnp
 import numpy as np
+from scipy.stats import qmc
 
-from invrecon.inverse.crash3 import Crash3Estimate, crash3_estimate
+from invrecon.inverse.crash3 import Crash3Estimate, crash3_estimate, turn_variants
 from invrecon.inverse.problem import (
     LARGE_RESIDUAL,
     SPEED_KIND,
@@ -28,7 +30,7 @@ from invrecon.inverse.problem import (
     predict,
     residuals_from_prediction,
 )
-from invrecon.inverse.solvers import LeastSquaresResult, multi_start
+from invrecon.inverse.solvers import LeastSquaresResult, objective_batch, solve_starts
 from invrecon.models.impact import clock_direction
 
 Z95 = 1.959963984540054
@@ -46,6 +48,20 @@ METHODS = ("optax", "casadi", "crash3")
 SECONDARY_ITERATIONS = 15
 """Levenberg-Marquardt iterations at most for the starts after the first (they look for a second
 basin; the first start, from the crash3 estimate, runs to convergence)."""
+
+SCREEN_POINTS = 64
+"""Points of the speed screening that seeds the secondary starts: a Sobol sequence over the impact
+speeds' bounds (their flat priors), the other unknowns at the main start; one residual evaluation
+each."""
+
+SCREEN_SEPARATION = 0.25
+"""A candidate seeds a secondary start only where some impact speed differs by more than this
+fraction from the main start's and from every seed chosen before it."""
+
+SEED_OBJECTIVE_RATIO = 10.0
+"""A candidate seeds a secondary start only where its objective is at most this many times the main
+start's: from points that fit far worse, the narrow valleys of the rest positions are not reached in
+``SECONDARY_ITERATIONS``."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -97,6 +113,9 @@ class Result:
     crash3: Crash3Estimate | None
     iterations: int
     evaluations: int
+    """Residual-and-Jacobian evaluations of the JAX model (all starts)."""
+    residual_evaluations: int
+    """Evaluations of the residuals alone (rejected trials, line-search points)."""
 
     @property
     def fit_ok(self) -> bool:
@@ -207,16 +226,7 @@ def solve_problem(problem: Problem, method: str = "optax") -> Result:
             start[i] = float(np.clip(estimate.impact_speed[problem.unknowns[i].vehicle], lower[i], upper[i]))
     if method == "casadi":
         return _casadi_result(problem, start, speed_slots, estimate, crash3_note)
-    count = problem.case.solve.starts
-    starts = [start]
-    factors = [0.7, 1.35, 0.5, 1.8, 1.15, 0.85]
-    for k in range(1, count):
-        row = start.copy()
-        for j, i in enumerate(speed_slots):
-            factor = factors[(k - 1 + j) % len(factors)] if j % 2 == 0 else factors[(k + j) % len(factors)]
-            row[i] = float(np.clip(start[i] * factor, lower[i], upper[i]))
-        starts.append(row)
-    batch = _solve_starts(problem, np.array(starts))
+    batch = _solve_starts(problem, estimate, start, speed_slots, problem.case.solve.starts)
     objectives = np.asarray(batch.objective)
     converged = np.asarray(batch.converged)
     order = np.argsort(np.where(np.isfinite(objectives), objectives, np.inf))
@@ -226,7 +236,8 @@ def solve_problem(problem: Problem, method: str = "optax") -> Result:
     ok = bool(converged[best])
     objective = float(objectives[best])
     iterations = int(batch.iterations[best])
-    evaluations = int(np.sum(batch.evaluations))
+    jacobians = int(np.sum(batch.jacobian_evaluations))
+    evaluations = (jacobians, int(np.sum(batch.evaluations)) - jacobians)
     basins = []
     for k in order:
         speeds = tuple(float(batch.theta[k][i]) for i in speed_slots)
@@ -238,7 +249,7 @@ def solve_problem(problem: Problem, method: str = "optax") -> Result:
         ):
             basins.append((float(objectives[k]), speeds))
     message = "Levenberg-Marquardt converged" if ok else "Levenberg-Marquardt did not converge"
-    message += f" (best of {len(starts)} starts, {iterations} iterations)"
+    message += f" (best of {len(objectives)} starts, {iterations} iterations)"
     if crash3_note:
         message += f"; {crash3_note}"
     return _assemble(
@@ -271,25 +282,73 @@ def _casadi_result(problem, start, speed_slots, estimate, crash3_note) -> Result
         basins,
         estimate,
         out.iterations,
-        out.evaluations,
+        (out.evaluations, out.residual_evaluations),
     )
 
 
-def _solve_starts(problem: Problem, starts: np.ndarray) -> LeastSquaresResult:
-    """The first start (the crash3 estimate) on its own, to convergence; the others together.
+def _solve_starts(
+    problem: Problem, estimate: Crash3Estimate | None, start: np.ndarray, speed_slots: list[int], count: int
+) -> LeastSquaresResult:
+    """The main start (the crash3 estimate) to convergence, and up to ``count - 1`` secondary starts
+    (:func:`_screened_starts`) for at most ``SECONDARY_ITERATIONS`` iterations each.
 
-    A ``vmap``ped batch runs until its slowest member stops, so the search for a second basin runs
-    separately, with at most ``SECONDARY_ITERATIONS`` iterations, and does not hold up the main solve.
+    The main start runs in a thread of its own while the seeds are found; then the secondary starts
+    run in threads of their own (:func:`solve_starts`), beside it.
     """
-    first = multi_start(problem, jnp.asarray(starts[:1]))
-    if len(starts) == 1:
+    limit = problem.case.solve.max_iterations
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        main = pool.submit(solve_starts, problem, start[None, :], [limit])
+        seeds = _screened_starts(problem, estimate, start, speed_slots, count - 1) if count > 1 else start[:0]
+        cap = min(SECONDARY_ITERATIONS, limit)
+        others = solve_starts(problem, seeds, [cap] * len(seeds)) if len(seeds) else None
+        first = main.result()
+    if others is None:
         return first
-    others = multi_start(
-        problem,
-        jnp.asarray(starts[1:]),
-        max_iterations=min(SECONDARY_ITERATIONS, problem.case.solve.max_iterations),
-    )
     return jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a, b]), first, others)
+
+
+def _screened_starts(
+    problem: Problem, estimate: Crash3Estimate | None, start: np.ndarray, speed_slots: list[int], count: int
+) -> np.ndarray:
+    """Up to ``count`` seeds for the secondary starts, lowest objective first.
+
+    First the crash3 estimates with one more or one less turn of either vehicle's rest heading
+    (:func:`invrecon.inverse.crash3.turn_variants`, inside the bounds: other basins by construction);
+    where those are too few, a Sobol screening of the impact speeds over their bounds (kept where some
+    speed differs by more than ``SCREEN_SEPARATION`` from the main start's and the seeds' before it).
+    Either is kept only where its objective is at most ``SEED_OBJECTIVE_RATIO`` times the main
+    start's.
+    """
+    lower, upper = np.asarray(problem.lower), np.asarray(problem.upper)
+    turned = [start]
+    for _, speeds in turn_variants(problem, estimate) if estimate is not None else []:
+        row = start.copy()
+        for i in speed_slots:
+            row[i] = speeds[problem.unknowns[i].vehicle]
+        if np.all((row >= lower) & (row <= upper)):
+            turned.append(row)
+    objectives = _objectives(problem, np.array(turned))
+    threshold = SEED_OBJECTIVE_RATIO * objectives[0]
+    chosen = [turned[k] for k in 1 + np.argsort(objectives[1:]) if objectives[k] <= threshold][:count]
+    if len(chosen) == count:
+        return np.array(chosen)
+    unit = qmc.Sobol(len(speed_slots), scramble=False).random(SCREEN_POINTS)
+    screened = np.repeat(start[None, :], SCREEN_POINTS, axis=0)
+    screened[:, speed_slots] = lower[speed_slots] + unit * (upper[speed_slots] - lower[speed_slots])
+    objectives = _objectives(problem, screened)
+    for k in np.argsort(objectives):
+        if len(chosen) >= count or not objectives[k] <= threshold:
+            break
+        ratios = [screened[k, speed_slots] / c[speed_slots] for c in [start, *chosen]]
+        if all(np.max(np.abs(ratio - 1.0)) > SCREEN_SEPARATION for ratio in ratios):
+            chosen.append(screened[k])
+    return np.array(chosen).reshape(-1, len(start))
+
+
+def _objectives(problem: Problem, points: np.ndarray) -> np.ndarray:
+    return np.asarray(
+        objective_batch(problem.structure, problem.known, problem.evidence, jnp.asarray(points))
+    )
 
 
 def _assemble(
@@ -351,7 +410,8 @@ def _assemble(
         basins=tuple(basins),
         crash3=estimate,
         iterations=int(iterations),
-        evaluations=int(evaluations),
+        evaluations=evaluations[0],
+        residual_evaluations=evaluations[1],
     )
 
 
@@ -414,4 +474,5 @@ def _crash3_result(problem: Problem, estimate: Crash3Estimate) -> Result:
         crash3=estimate,
         iterations=0,
         evaluations=0,
+        residual_evaluations=0,
     )

@@ -20,6 +20,9 @@ IMM-REP-1999-05 (the gain-ratio update); Nocedal and Wright, "Numerical Optimiza
 
 from __future__ import annotations
 
+import os
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from functools import partial
 from typing import NamedTuple
 
@@ -47,6 +50,14 @@ uncertainty, so 1e-5 of a standard deviation)."""
 GRADIENT_TOLERANCE = 1e-5
 """Converged when the largest projected, scaled gradient component is below this."""
 
+EDM_TOLERANCE = 1e-4
+"""Converged when the estimated distance to the minimum, EDM = g^T (J^T J)^-1 g / 2 (the decrease of
+the objective a full Gauss-Newton step predicts), is below this. MINUIT's MIGRAD criterion
+EDM < 0.002 * tolerance * UP with its default tolerance 0.1 and UP = 0.5 for a negative log
+posterior: the unknowns are then within about sqrt(2 EDM) = 0.014 standard deviations of the
+optimum. The trajectories' fixed steps make the objective slightly rough at that scale, where the
+other criteria would go on chasing improvements of 1e-3 in the objective."""
+
 
 class LeastSquaresResult(NamedTuple):
     """Result of :func:`least_squares` (arrays; batched under ``vmap``).
@@ -58,7 +69,9 @@ class LeastSquaresResult(NamedTuple):
     residuals : [-] the weighted residuals there.
     jacobian : [1/SI] d r / d theta there.
     iterations : Levenberg-Marquardt iterations.
-    evaluations : residual-and-Jacobian evaluations (each one forward pass plus one tangent per unknown).
+    evaluations : residual evaluations (one per pass: the start, the Adam steps, the trials).
+    jacobian_evaluations : residual-and-Jacobian evaluations (each one forward pass plus one tangent
+        per unknown), at the start and at each accepted point.
     converged : whether a tolerance (cost, step or gradient) was met before the iteration limit.
     """
 
@@ -68,6 +81,7 @@ class LeastSquaresResult(NamedTuple):
     jacobian: Array
     iterations: Array
     evaluations: Array
+    jacobian_evaluations: Array
     converged: Array
 
 
@@ -76,6 +90,14 @@ def residuals_and_jacobian(fun, x: Array) -> tuple[Array, Array]:
     basis = jnp.eye(x.shape[0], dtype=x.dtype)
     values, columns = jax.vmap(lambda v: jax.jvp(fun, (x,), (v,)))(basis)
     return values[0], columns.T
+
+
+def _distance_to_minimum(gradient: Array, J: Array) -> Array:
+    """EDM = g^T (J^T J)^-1 g / 2 (see :data:`EDM_TOLERANCE`); large where J^T J is singular."""
+    A = J.T @ J
+    ridge = 1e-12 * jnp.max(jnp.diag(A)) + 1e-30
+    edm = 0.5 * gradient @ jnp.linalg.solve(A + ridge * jnp.eye(A.shape[0]), gradient)
+    return jnp.where(jnp.isfinite(edm), edm, jnp.inf)
 
 
 def _finite_cost(r: Array) -> Array:
@@ -91,12 +113,12 @@ def least_squares(
     lower: Array,
     upper: Array,
     scale: Array,
-    max_iterations: int = 60,
+    max_iterations: int | Array = 60,
     adam_steps: int = ADAM_STEPS,
 ) -> LeastSquaresResult:
     """Minimise 0.5 |r(theta)|^2 inside [lower, upper]: Adam (optax), then Levenberg-Marquardt.
 
-    A pure function of the evidence and the start (``structure``, ``max_iterations`` and
+    A pure function of the evidence, the start and ``max_iterations`` (``structure`` and
     ``adam_steps`` are static): ``jit`` it with those static and ``vmap`` it over ``evidence`` and/or
     ``start``.
 
@@ -121,7 +143,9 @@ def least_squares(
 
     (Marquardt's scaling), projects ``z + delta`` onto the bounds and accepts it when the gain ratio
     ``rho`` = actual / predicted reduction is positive; then ``lambda *= max(1/3, 1 - (2 rho - 1)^3)``,
-    else ``lambda *= nu``, ``nu *= 2`` (Nielsen). Non-finite residuals reject the step.
+    else ``lambda *= nu``, ``nu *= 2`` (Nielsen). Non-finite residuals reject the step. A trial costs
+    one residual evaluation; the Jacobian is evaluated only where a trial is accepted (``lax.cond``;
+    under ``vmap`` both branches run, so a batch evaluates it at every trial).
     """
     lo, hi = lower / scale, upper / scale
     optimiser = optax.adam(ADAM_LEARNING_RATE)
@@ -146,11 +170,11 @@ def least_squares(
         cost: Array
         trial: Array
         predicted: Array
-        adam: Array
         opt_state: optax.OptState
         damping: Array
         nu: Array
         evaluations: Array
+        jacobians: Array
         done: Array
         converged: Array
 
@@ -163,11 +187,11 @@ def least_squares(
         cost=jnp.asarray(jnp.inf),
         trial=z0,
         predicted=jnp.asarray(0.0),
-        adam=z0,
         opt_state=optimiser.init(z0),
         damping=jnp.asarray(1e-3),
         nu=jnp.asarray(2.0),
         evaluations=jnp.asarray(0),
+        jacobians=jnp.asarray(0),
         done=jnp.asarray(False),
         converged=jnp.asarray(False),
     )
@@ -177,16 +201,18 @@ def least_squares(
         return ~s.done & (s.evaluations < limit)
 
     def body(s: _State):
-        # One residual-and-Jacobian evaluation per pass: the start, then the Adam steps (optax;
-        # keep the best point), then Levenberg-Marquardt trials (accepted by the gain ratio).
-        r_t, J_t = residuals_and_jacobian(fun, s.trial)
+        # One residual evaluation per pass: the start, then the Adam steps (optax; keep the best
+        # point), then Levenberg-Marquardt trials (accepted by the gain ratio). The Jacobian only
+        # where the point is accepted.
+        r_t = fun(s.trial)
         c_t = _finite_cost(r_t)
         in_lm = s.evaluations > adam_steps
         rho = (s.cost - c_t) / jnp.maximum(s.predicted, 1e-300)
         lm_accept = jnp.isfinite(c_t) & (c_t < s.cost) & (rho > 0)
         accept = jnp.where(in_lm, lm_accept, c_t < s.cost)
+        J = jax.lax.cond(accept, lambda: residuals_and_jacobian(fun, s.trial)[1], lambda: s.J)
         pick = lambda new, old: jnp.where(accept, new, old)  # noqa: E731
-        z, r, J, cost = pick(s.trial, s.z), pick(r_t, s.r), pick(J_t, s.J), pick(c_t, s.cost)
+        z, r, cost = pick(s.trial, s.z), pick(r_t, s.r), pick(c_t, s.cost)
         damping = jnp.where(
             in_lm,
             jnp.where(
@@ -196,17 +222,19 @@ def least_squares(
         )
         nu = jnp.where(in_lm & ~lm_accept, 2.0 * s.nu, 2.0)
 
-        gradient = jnp.where(jnp.isfinite(c_t), J_t.T @ r_t, 0.0)
-        updates, opt_state = optimiser.update(gradient, s.opt_state, s.trial)
-        adam_next = jnp.clip(optax.apply_updates(s.trial, updates), lo, hi)
+        gradient = J.T @ r
+        updates, opt_state = optimiser.update(gradient, s.opt_state, z)
+        adam_next = jnp.clip(optax.apply_updates(z, updates), lo, hi)
         lm_next, predicted = lm_step(z, r, J, damping)
         next_is_adam = s.evaluations + 1 <= adam_steps
         trial = jnp.where(next_is_adam, adam_next, lm_next)
 
-        flat = jnp.max(jnp.abs(projected_gradient(z, J.T @ r))) <= GRADIENT_TOLERANCE * (1.0 + cost)
+        free_gradient = projected_gradient(z, gradient)
+        flat = jnp.max(jnp.abs(free_gradient)) <= GRADIENT_TOLERANCE * (1.0 + cost)
+        near = in_lm & (_distance_to_minimum(free_gradient, J) <= EDM_TOLERANCE)
         small_cost = in_lm & lm_accept & (s.cost - c_t <= COST_TOLERANCE * s.cost + 1e-12)
         small_step = jnp.max(jnp.abs(trial - z)) <= STEP_TOLERANCE * (1.0 + jnp.max(jnp.abs(z)))
-        converged = ~next_is_adam & (flat | small_cost | small_step)
+        converged = ~next_is_adam & (flat | small_cost | small_step | near)
         stuck = damping > 1e12
         return _State(
             z,
@@ -215,11 +243,11 @@ def least_squares(
             cost,
             trial,
             predicted,
-            adam_next,
             opt_state,
             damping,
             nu,
             s.evaluations + 1,
+            s.jacobians + accept.astype(s.jacobians.dtype),
             converged | stuck,
             converged & ~stuck,
         )
@@ -232,6 +260,7 @@ def least_squares(
         jacobian=state.J / scale[None, :],
         iterations=jnp.maximum(state.evaluations - 1 - adam_steps, 0),
         evaluations=state.evaluations,
+        jacobian_evaluations=state.jacobians,
         converged=state.converged,
     )
 
@@ -243,6 +272,45 @@ def least_squares_batch(
     """:func:`least_squares` vmapped over a batch of evidence sets and starts (leading axis of both)."""
     run = partial(least_squares, structure, max_iterations=max_iterations, adam_steps=adam_steps)
     return jax.vmap(lambda e, s: run(known, e, s, lower, upper, scale))(evidence, starts)
+
+
+@partial(jax.jit, static_argnames=("structure", "adam_steps"))
+def least_squares_jit(
+    structure, known, evidence, start, lower, upper, scale, max_iterations, adam_steps=ADAM_STEPS
+):
+    """:func:`least_squares` compiled for one start (``max_iterations`` is traced: one compilation)."""
+    return least_squares(structure, known, evidence, start, lower, upper, scale, max_iterations, adam_steps)
+
+
+def solve_starts(problem: Problem, starts: Array, max_iterations: Sequence[int]) -> LeastSquaresResult:
+    """Solve from each row of ``starts`` on its own, in parallel threads; the results stacked.
+
+    Unbatched, a rejected trial costs one residual evaluation (under ``vmap`` the Jacobian would be
+    evaluated at every trial), and on a CPU each call runs on its calling thread, so that one thread
+    per core solves that many starts at once. ``max_iterations[k]`` caps start ``k``.
+    """
+
+    def run(k: int) -> LeastSquaresResult:
+        return least_squares_jit(
+            problem.structure,
+            problem.known,
+            problem.evidence,
+            jnp.asarray(starts[k]),
+            problem.lower,
+            problem.upper,
+            problem.scale,
+            jnp.asarray(max_iterations[k]),
+        )
+
+    with ThreadPoolExecutor(max_workers=max(1, min(len(starts), os.cpu_count() or 1))) as pool:
+        results = list(pool.map(lambda k: jax.block_until_ready(run(k)), range(len(starts))))
+    return jax.tree_util.tree_map(lambda *leaves: jnp.stack(leaves), *results)
+
+
+@partial(jax.jit, static_argnames=("structure",))
+def objective_batch(structure: Structure, known: Known, evidence: Evidence, thetas: Array) -> Array:
+    """0.5 |r|^2 at each row of ``thetas`` (residuals only; inf where they are not finite)."""
+    return jax.vmap(lambda theta: _finite_cost(residuals(structure, known, evidence, theta)))(thetas)
 
 
 def broadcast_evidence(evidence: Evidence, count: int) -> Evidence:
