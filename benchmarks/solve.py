@@ -122,8 +122,8 @@ def main() -> None:
     goal = f"goal < {GOAL_FULL_SOLVE:g} s"
 
     def lm_counts(result, k=0):
-        jacobians = int(result.jacobian_evaluations[k])
-        return f"{jacobians} r+J and {int(result.evaluations[k]) - jacobians} r-only evaluations"
+        jacobians, alone = int(result.evaluations[k]), int(result.residual_evaluations[k])
+        return f"{jacobians} r+J and {alone} r-only evaluations"
 
     rows.append(
         (

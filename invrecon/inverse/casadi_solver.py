@@ -48,7 +48,7 @@ ACCEPTABLE_TOLERANCE = 1e-4
 
 class CasadiResult(NamedTuple):
     """Result of :func:`solve_casadi`: the fields of :class:`~invrecon.inverse.solvers.LeastSquaresResult`
-    (same names and order), then IPOPT's own.
+    (same names and meanings), with IPOPT's return status and callback count.
 
     Attributes
     ----------

@@ -31,7 +31,7 @@ from jax import Array
 from invrecon.inverse.problem import Evidence, Known, Problem, Structure, impact_at, spin_out_inputs
 from invrecon.models.impact import MAX_CONDITION_NUMBER, approach_condition_number, crash_linear_momentum
 from invrecon.models.spin import spin2_separation
-from invrecon.models.trajectory import PlanarState, rest_state_fast
+from invrecon.models.trajectory import PlanarState, rest_state_fast, separation_state
 
 TRAJECTORY_ITERATIONS = 16
 """Broyden iterations at most of the trajectory option (one spin-out simulation per vehicle each)."""
@@ -68,9 +68,10 @@ def spin2_velocity(rest: Array, position: Array, heading: Array, spin2: Array) -
     ``spin2``: (a + b, k^2, mu, theta) as in :func:`invrecon.models.spin.spin2_separation`.
     """
     out = spin2_separation(position[0], position[1], heading, rest[0], rest[1], rest[2], *spin2)
-    c, s = jnp.cos(heading), jnp.sin(heading)
-    u, v = out.forward_velocity, out.lateral_velocity
-    return jnp.stack([u * c - v * s, u * s + v * c, out.yaw_rate])
+    state = separation_state(
+        position[0], position[1], heading, out.forward_velocity, out.lateral_velocity, out.yaw_rate
+    )
+    return jnp.stack([state.velocity_x, state.velocity_y, state.yaw_rate])
 
 
 @partial(jax.jit, static_argnames=("structure",))

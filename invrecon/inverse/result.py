@@ -236,8 +236,7 @@ def solve_problem(problem: Problem, method: str = "optax") -> Result:
     ok = bool(converged[best])
     objective = float(objectives[best])
     iterations = int(batch.iterations[best])
-    jacobians = int(np.sum(batch.jacobian_evaluations))
-    evaluations = (jacobians, int(np.sum(batch.evaluations)) - jacobians)
+    evaluations = (int(np.sum(batch.evaluations)), int(np.sum(batch.residual_evaluations)))
     basins = []
     for k in order:
         speeds = tuple(float(batch.theta[k][i]) for i in speed_slots)

@@ -69,10 +69,10 @@ class LeastSquaresResult(NamedTuple):
     residuals : [-] the weighted residuals there.
     jacobian : [1/SI] d r / d theta there.
     iterations : Levenberg-Marquardt iterations.
-    evaluations : residual evaluations (one per pass: the start, the Adam steps, the trials).
-    jacobian_evaluations : residual-and-Jacobian evaluations (each one forward pass plus one tangent
-        per unknown), at the start and at each accepted point.
-    converged : whether a tolerance (cost, step or gradient) was met before the iteration limit.
+    evaluations : residual-and-Jacobian evaluations (each one forward pass plus one tangent per
+        unknown): at the start and at each accepted point (under ``vmap``, at every trial).
+    converged : whether a tolerance (cost, step, gradient or EDM) was met before the iteration limit.
+    residual_evaluations : evaluations of the residuals alone (the rejected trials).
     """
 
     theta: Array
@@ -81,8 +81,8 @@ class LeastSquaresResult(NamedTuple):
     jacobian: Array
     iterations: Array
     evaluations: Array
-    jacobian_evaluations: Array
     converged: Array
+    residual_evaluations: Array
 
 
 def residuals_and_jacobian(fun, x: Array) -> tuple[Array, Array]:
@@ -173,7 +173,7 @@ def least_squares(
         opt_state: optax.OptState
         damping: Array
         nu: Array
-        evaluations: Array
+        passes: Array
         jacobians: Array
         done: Array
         converged: Array
@@ -190,7 +190,7 @@ def least_squares(
         opt_state=optimiser.init(z0),
         damping=jnp.asarray(1e-3),
         nu=jnp.asarray(2.0),
-        evaluations=jnp.asarray(0),
+        passes=jnp.asarray(0),
         jacobians=jnp.asarray(0),
         done=jnp.asarray(False),
         converged=jnp.asarray(False),
@@ -198,7 +198,7 @@ def least_squares(
     limit = 1 + adam_steps + max_iterations
 
     def cond(s: _State):
-        return ~s.done & (s.evaluations < limit)
+        return ~s.done & (s.passes < limit)
 
     def body(s: _State):
         # One residual evaluation per pass: the start, then the Adam steps (optax; keep the best
@@ -206,7 +206,7 @@ def least_squares(
         # where the point is accepted.
         r_t = fun(s.trial)
         c_t = _finite_cost(r_t)
-        in_lm = s.evaluations > adam_steps
+        in_lm = s.passes > adam_steps
         rho = (s.cost - c_t) / jnp.maximum(s.predicted, 1e-300)
         lm_accept = jnp.isfinite(c_t) & (c_t < s.cost) & (rho > 0)
         accept = jnp.where(in_lm, lm_accept, c_t < s.cost)
@@ -226,7 +226,7 @@ def least_squares(
         updates, opt_state = optimiser.update(gradient, s.opt_state, z)
         adam_next = jnp.clip(optax.apply_updates(z, updates), lo, hi)
         lm_next, predicted = lm_step(z, r, J, damping)
-        next_is_adam = s.evaluations + 1 <= adam_steps
+        next_is_adam = s.passes + 1 <= adam_steps
         trial = jnp.where(next_is_adam, adam_next, lm_next)
 
         free_gradient = projected_gradient(z, gradient)
@@ -246,7 +246,7 @@ def least_squares(
             opt_state,
             damping,
             nu,
-            s.evaluations + 1,
+            s.passes + 1,
             s.jacobians + accept.astype(s.jacobians.dtype),
             converged | stuck,
             converged & ~stuck,
@@ -258,10 +258,10 @@ def least_squares(
         objective=state.cost,
         residuals=state.r,
         jacobian=state.J / scale[None, :],
-        iterations=jnp.maximum(state.evaluations - 1 - adam_steps, 0),
-        evaluations=state.evaluations,
-        jacobian_evaluations=state.jacobians,
+        iterations=jnp.maximum(state.passes - 1 - adam_steps, 0),
+        evaluations=state.jacobians,
         converged=state.converged,
+        residual_evaluations=state.passes - state.jacobians,
     )
 
 
