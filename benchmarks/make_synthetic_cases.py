@@ -1,4 +1,4 @@
-"""Write the synthetic cases of issue 5 from invrecon's own forward model (reproducible, no randomness).
+"""Write the synthetic cases from invrecon's own forward model (reproducible, no randomness).
 
     .venv/bin/python benchmarks/make_synthetic_cases.py [--check]
 
@@ -28,11 +28,13 @@ import jax.numpy as jnp
 import numpy as np
 from scipy.optimize import brentq
 
-import invrecon  # noqa: F401  (float64 on)
 from invrecon.case import parse_case
-from invrecon.case_crush import analyse_vehicle
+from invrecon.config import enable_float64
 from invrecon.inverse import build_problem, predict
 from invrecon.units import FOOT, POUND_FORCE
+from invrecon.workflows.damage import analyse_vehicle
+
+enable_float64()
 
 CASES = Path(__file__).resolve().parents[1] / "cases"
 
@@ -115,7 +117,7 @@ REAR_END = dict(
     path=CASES / "synthetic_offset_rear_end.toml",
     shares={"accord": 0.45, "crown_victoria": 0.55},
     text=string.Template(
-        "# Synthetic offset rear-end (issue 5): a 2005 Ford Crown Victoria (2) at 55 mph strikes the rear\n"
+        "# Synthetic offset rear-end: a 2005 Ford Crown Victoria (2) at 55 mph strikes the rear\n"
         "# of a 1991 Honda Accord (1) travelling at 20 mph in the same direction (east), the centre lines\n"
         "# 3 ft apart:\n"
         "# the Ford's front, 1.5 ft left of its centre line, on the Accord's rear, 1.5 ft right of its own.\n"
@@ -171,7 +173,7 @@ OBLIQUE = dict(
     path=CASES / "synthetic_oblique_front_to_side.toml",
     shares={"accord": 0.50, "crown_victoria": 0.50},
     text=string.Template(
-        "# Synthetic oblique front-to-side (issue 5): a 2005 Ford Crown Victoria (2) at 45 mph, heading\n"
+        "# Synthetic oblique front-to-side: a 2005 Ford Crown Victoria (2) at 45 mph, heading\n"
         "# 60 deg (south-east), strikes the left side of a 1991 Honda Accord (1) heading east at 30 mph,\n"
         "# ahead of the Accord's CG: the approach directions are 60 deg apart. \n"
         "# Truth: e = 0.10, mu/mu0 = 0.90, friction 0.70 (the prior centres). Post-impact wheels: the\n"

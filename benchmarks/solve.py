@@ -1,4 +1,4 @@
-"""Speed of the inverse reconstruction on the SAE 2020-01-0639 intersection case (issue 5).
+"""Speed of the inverse reconstruction on the SAE 2020-01-0639 intersection case.
 
 Measures, in one run on this machine, after compilation (reported separately, once per problem
 structure):
@@ -31,12 +31,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-import invrecon  # noqa: F401  (float64 on)
 from invrecon.case import load_case
+from invrecon.config import enable_float64
 from invrecon.inverse import build_problem, crash3_estimate, multi_start, solve_problem
 from invrecon.inverse.casadi_solver import solve_casadi
 from invrecon.inverse.problem import SPEED_KIND
 from invrecon.inverse.solvers import solve_starts
+
+enable_float64()
 
 CASE = Path(__file__).resolve().parents[1] / "cases" / "intersection_honda_crownvic.toml"
 

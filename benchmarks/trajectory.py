@@ -2,7 +2,7 @@
 
 Measures, in one run on this machine:
 
-- the time of one compiled simulation to rest (``rest_state_fast`` and the differentiable
+- the time of one compiled simulation to rest (``rest_state_forward`` and the differentiable
   ``rest_state``), median of repeated calls;
 - the throughput of a ``vmap``ped batch of parameter sets drawn over the DOE study's factor ranges
   (Table 1: stiffnesses, weight, yaw inertia, CG height, friction, steer, initial velocities), keeping
@@ -35,17 +35,19 @@ import numpy as np
 from jax.sharding import NamedSharding, PartitionSpec
 from scipy.integrate import solve_ivp
 
-import invrecon  # noqa: F401
 from invrecon.case import load_case
+from invrecon.config import enable_float64
 from invrecon.models.tires import ROLLING_SPEED_FLOOR, SIGN_SPEED
 from invrecon.models.trajectory import (
     Settings,
     rest_state,
-    rest_state_fast,
+    rest_state_forward,
     separation_state,
 )
-from invrecon.simulation import initial_state, scene_from_case
 from invrecon.units import FOOT, to_si
+from invrecon.workflows.inputs import initial_state, scene_from_case, vehicle_model, wheel_conditions
+
+enable_float64()
 
 CASE = Path(__file__).resolve().parents[1] / "cases" / "sae_2020_0639_accord_nominal.toml"
 
@@ -101,7 +103,7 @@ def batch_runner(vehicle, wheels, scene, settings):
         start = separation_state(
             0.0, 0.0, -jnp.pi / 2, p["forward_velocity"], p["lateral_velocity"], p["yaw_rate"]
         )
-        rest = rest_state_fast(v, w, s, start, settings)
+        rest = rest_state_forward(v, w, s, start, settings)
         return jnp.stack([rest.state.x, rest.state.y, rest.state.heading, rest.time])
 
     return run
@@ -112,8 +114,8 @@ def batch_runner(vehicle, wheels, scene, settings):
 
 def numpy_model(spec, friction: float):
     """The right-hand side of the spin-out in NumPy (the physics of invrecon.models, hand-written)."""
-    vehicle = spec.to_vehicle()
-    wheels = spec.to_wheel_conditions()
+    vehicle = vehicle_model(spec)
+    wheels = wheel_conditions(spec)
     m = float(vehicle.mass)
     inertia = float(vehicle.yaw_inertia)
     pos = np.asarray(vehicle.wheel_positions)
@@ -197,12 +199,12 @@ def main() -> None:
 
     case = load_case(CASE)
     spec = case.vehicles[0]
-    vehicle, wheels = spec.to_vehicle(), spec.to_wheel_conditions()
+    vehicle, wheels = vehicle_model(spec), wheel_conditions(spec)
     scene, initial = scene_from_case(case), initial_state(spec)
     settings = Settings()
     rows = []
 
-    fast = jax.jit(rest_state_fast, static_argnames="settings")
+    fast = jax.jit(rest_state_forward, static_argnames="settings")
     differentiable = jax.jit(rest_state, static_argnames="settings")
     start = time.perf_counter()
     rest = jax.block_until_ready(fast(vehicle, wheels, scene, initial, settings=settings))
@@ -216,8 +218,8 @@ def main() -> None:
         lambda: jax.block_until_ready(differentiable(vehicle, wheels, scene, initial, settings=settings)),
         args.repeats,
     )
-    rows.append(("compile + first run (rest_state_fast)", f"{compile_fast:.2f} s"))
-    rows.append(("one spin-out, rest_state_fast (while loop)", f"{one_fast * 1e3:.3f} ms"))
+    rows.append(("compile + first run (rest_state_forward)", f"{compile_fast:.2f} s"))
+    rows.append(("one spin-out, rest_state_forward (while loop)", f"{one_fast * 1e3:.3f} ms"))
     rows.append(("one spin-out, rest_state (differentiable)", f"{one_diff * 1e3:.3f} ms"))
     steps = round(float(rest.time) / settings.dt)
     rows.append(("steps to rest at the default dt", f"{steps} x {settings.dt * 1e3:g} ms"))
@@ -253,7 +255,7 @@ def main() -> None:
             f"{scipy_time * 1e3:.1f} ms ({nfev} evaluations)",
         )
     )
-    rows.append(("speed-up of rest_state_fast over NumPy/SciPy", f"{scipy_time / one_fast:.0f}x"))
+    rows.append(("speed-up of rest_state_forward over NumPy/SciPy", f"{scipy_time / one_fast:.0f}x"))
     rows.append(
         (
             "rest (x, y ft; heading deg): invrecon / SciPy",

@@ -14,12 +14,14 @@ from pathlib import Path
 import jax
 import jax.numpy as jnp
 
-import invrecon  # noqa: F401
 from invrecon.case import load_case
-from invrecon.models.trajectory import Settings, rest_state_fast
-from invrecon.simulation import initial_state, scene_from_case
+from invrecon.config import enable_float64
+from invrecon.models.trajectory import Settings, rest_state_forward
 from invrecon.units import FOOT, to_si
 from invrecon.vehicle import Aerodynamics
+from invrecon.workflows.inputs import initial_state, scene_from_case, vehicle_model, wheel_conditions
+
+enable_float64()
 
 CASE = Path(__file__).resolve().parents[1] / "cases" / "sae_2020_0639_accord_nominal.toml"
 STEPS = (0.02, 0.0125, 0.01, 0.005, 0.002, 0.001, 0.0005)
@@ -29,7 +31,7 @@ REFERENCE = 0.00025
 def variants():
     case = load_case(CASE)
     spec = case.vehicles[0]
-    vehicle, wheels = spec.to_vehicle(), spec.to_wheel_conditions()
+    vehicle, wheels = vehicle_model(spec), wheel_conditions(spec)
     scene, initial = scene_from_case(case), initial_state(spec)
     yield "nominal", (vehicle, wheels, scene, initial)
     aero = Aerodynamics(
@@ -45,7 +47,7 @@ def variants():
 
 
 def main() -> None:
-    run = jax.jit(rest_state_fast, static_argnames="settings")
+    run = jax.jit(rest_state_forward, static_argnames="settings")
     print("dt [ms] | x [ft]   y [ft]   heading [deg] | |dx| [ft] |dy| [ft] |dheading| [deg] vs 0.25 ms")
     for name, args in variants():
         reference = run(*args, settings=Settings(dt=REFERENCE)).state

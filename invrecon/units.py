@@ -26,6 +26,14 @@ POUND_FORCE = 4.4482216152605
 """One pound-force [N]."""
 DEGREE = math.pi / 180.0
 """One degree [rad]."""
+CENTIMETRE = 0.01
+"""One centimetre [m]."""
+MILLIMETRE = 1e-3
+"""One millimetre [m]."""
+KILOMETRE_PER_HOUR = 1000.0 / 3600.0
+"""One kilometre per hour [m/s]."""
+FOOT_POUND = FOOT * POUND_FORCE
+"""One foot-pound of energy or work [J]."""
 
 # The SI unit that each dimension kind is stored in.
 SI_UNITS: dict[str, str] = {

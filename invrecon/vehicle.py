@@ -23,6 +23,23 @@ def pytree(cls):
     return jax.tree_util.register_dataclass(dataclasses.dataclass(frozen=True)(cls))
 
 
+def body_corners(length, width, cg_to_front):
+    """Corners of a vehicle's rectangular outline relative to its CG, shape (4, 2), vehicle frame [m].
+
+    Front left, front right, rear right, rear left: the body runs ``cg_to_front`` ahead of the CG
+    and ``length - cg_to_front`` behind it, ``width / 2`` to each side.
+    """
+    front, rear, half = cg_to_front, cg_to_front - length, 0.5 * width
+    return jnp.stack(
+        [
+            jnp.stack([front, -half]),
+            jnp.stack([front, half]),
+            jnp.stack([rear, half]),
+            jnp.stack([rear, -half]),
+        ]
+    )
+
+
 @pytree
 class Tire:
     """Tire properties, the same on the four wheels.
@@ -87,12 +104,6 @@ class WheelConditions:
             locked=jnp.asarray(locked, dtype=float),
             steer=jnp.asarray(steer, dtype=float),
         )
-
-    @classmethod
-    def free_rolling(cls) -> WheelConditions:
-        """Four free-rolling wheels without drag or steer."""
-        zeros = jnp.zeros(4)
-        return cls(drag=zeros, slip=zeros, locked=zeros, steer=zeros)
 
 
 @pytree
@@ -160,8 +171,7 @@ class Vehicle:
 
     def outline(self) -> Array:
         """Body corners relative to the CG, shape (4, 2), vehicle frame [m] (front left first)."""
-        front, rear, half = self.cg_to_front, -self.cg_to_rear, 0.5 * self.width
-        return jnp.array([[front, -half], [front, half], [rear, half], [rear, -half]])
+        return body_corners(self.length, self.width, self.cg_to_front)
 
 
 def build_vehicle(

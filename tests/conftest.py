@@ -4,9 +4,11 @@ from pathlib import Path
 
 import pytest
 
-import invrecon  # noqa: F401  (float64 on)
 from invrecon.case import load_case
-from invrecon.simulation import initial_state, scene_from_case
+from invrecon.config import enable_float64
+from invrecon.workflows.inputs import initial_state, scene_from_case, vehicle_model, wheel_conditions
+
+enable_float64()
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = ROOT / "cases"
@@ -23,8 +25,8 @@ def accord(accord_case):
     """(vehicle, wheels, scene, initial) of the SAE 2020-01-0639 nominal run."""
     spec = accord_case.vehicles[0]
     return (
-        spec.to_vehicle(),
-        spec.to_wheel_conditions(),
+        vehicle_model(spec),
+        wheel_conditions(spec),
         scene_from_case(accord_case),
         initial_state(spec),
     )

@@ -8,6 +8,7 @@ import pytest
 
 from invrecon.case import CaseError, load_case, parse_case
 from invrecon.units import FOOT, POUND_FORCE, STANDARD_GRAVITY, UnitError, to_si
+from invrecon.workflows.inputs import vehicle_model
 
 from .conftest import ACCORD, ROOT
 
@@ -23,7 +24,7 @@ def test_accord_case_converts_to_si(accord_case):
     assert spec.separation.heading == pytest.approx(-math.pi / 2)
     assert spec.separation.yaw_rate == pytest.approx(math.radians(-436.43))
     assert spec.wheels.lr.condition == "locked"
-    vehicle = spec.to_vehicle()
+    vehicle = vehicle_model(spec)
     assert float(vehicle.wheelbase) == pytest.approx(107 * 0.0254)
     assert float(vehicle.static_wheel_loads().sum()) == pytest.approx(3186 * POUND_FORCE)
     assert len(spec.published_rest) == 3

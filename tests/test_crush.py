@@ -7,7 +7,6 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-import invrecon  # noqa: F401  (float64)
 from invrecon.models import crush
 from invrecon.units import DEGREE, FOOT, INCH, MPH, POUND_FORCE, STANDARD_GRAVITY
 
@@ -109,15 +108,6 @@ def test_energy_correction_revised():
     assert float(f(80 * DEGREE, "revised")) == pytest.approx(float(f(60 * DEGREE, "revised")))
     with pytest.raises(ValueError, match="not one of"):
         f(0.1, "other")
-
-
-def test_validate_correction_angle_limits():
-    crush.validate_correction_angle(44.9 * DEGREE, "crash3", "vehicles[0].crush.pdof")
-    crush.validate_correction_angle(59.9 * DEGREE, "revised", "vehicles[0].crush.pdof")
-    with pytest.raises(ValueError, match=r"vehicles\[0\]\.crush\.pdof.*50\.0 deg.*45 deg"):
-        crush.validate_correction_angle(50 * DEGREE, "crash3", "vehicles[0].crush.pdof")
-    with pytest.raises(ValueError, match=r"crush\.pdof.*-61\.0 deg.*60 deg"):
-        crush.validate_correction_angle(-61 * DEGREE, "revised", "crush.pdof")
 
 
 def test_crush_direction_angle():
@@ -241,29 +231,3 @@ def test_jit_and_vmap_match_loop():
         )
         assert float(dv[0][i]) == pytest.approx(float(one[0]), rel=1e-14)
         assert float(dv[1][i]) == pytest.approx(float(one[1]), rel=1e-14)
-
-
-@pytest.mark.parametrize(
-    ("depths", "width", "pattern"),
-    [
-        (
-            [0.1] * 7,
-            1.5,
-            r"vehicles\[1\]\.crush\.depths: 7 values given; CRASH3 profiles have 2, 4 or 6",
-        ),
-        ([0.1] * 3, 1.5, r"vehicles\[1\]\.crush\.depths: 3 values given"),
-        ([0.1, -0.02], 1.5, r"vehicles\[1\]\.crush\.depths\[1\] = -0\.02 m is negative"),
-        ([0.1, math.nan], 1.5, r"vehicles\[1\]\.crush\.depths\[1\] = nan is not a finite"),
-        ([0.1, math.inf], 1.5, r"vehicles\[1\]\.crush\.depths\[1\] = inf is not a finite"),
-        ([0.1, 0.1], 0.0, r"vehicles\[1\]\.crush\.width = 0\.0 m must be positive"),
-        ([0.1, 0.1], -1.0, r"vehicles\[1\]\.crush\.width = -1\.0 m must be positive"),
-    ],
-)
-def test_validate_profile_errors(depths, width, pattern):
-    with pytest.raises(ValueError, match=pattern):
-        crush.validate_crush_profile(depths, width, "vehicles[1].crush")
-
-
-def test_validate_profile_accepts_good_input():
-    for n in (2, 4, 6):
-        crush.validate_crush_profile([0.0] + [0.2] * (n - 1), 1.2, "crush")

@@ -1,29 +1,24 @@
 """Crush evidence in case files and the `invrecon crush` / `invrecon fit-crush` commands."""
 
+import itertools
 import json
 import math
 import tomllib
 from pathlib import Path
 
-import jax.numpy as jnp
 import pytest
 from typer.testing import CliRunner
 
 from invrecon.case import CaseError, load_case, parse_case
-from invrecon.case_crush import analyse_case
 from invrecon.cli import app
-from invrecon.models import crush
-from invrecon.priors import crush_stiffness_prior
+from invrecon.data.priors import crush_stiffness_prior
 from invrecon.units import INCH, MPH
+from invrecon.workflows.damage import analyse_case
 
 ROOT = Path(__file__).resolve().parents[1]
 BARRIER = ROOT / "cases" / "frontal_barrier_accord_2001.toml"
 FRONT_TO_SIDE = ROOT / "cases" / "front_to_side_crash3_class3_class4.toml"
-NHTSA = next(
-    p / "data" / "nhtsa_frontal_rigid_barrier_tests.csv"
-    for p in (ROOT / "shared", ROOT.parent / "shared")
-    if (p / "data" / "nhtsa_frontal_rigid_barrier_tests.csv").exists()
-)
+NHTSA = ROOT / "data" / "nhtsa_frontal_rigid_barrier_tests.csv"
 runner = CliRunner()
 
 
@@ -31,14 +26,25 @@ def _data(path=FRONT_TO_SIDE):
     return tomllib.loads(path.read_text())
 
 
-def test_barrier_case_energy_matches_the_model():
+def _hand_energy(depths, width, A, B, G=None):
+    """Seed 001 eq. 5 by hand: the energy density A c + B c^2 / 2 + G integrated across the width of
+    a piecewise-linear profile, segment by segment: h [A (c1 + c2)/2 + B (c1^2 + c1 c2 + c2^2)/6 + G]."""
+    G = A**2 / (2 * B) if G is None else G
+    h = width / (len(depths) - 1)
+    return sum(
+        h * (A * (c1 + c2) / 2 + B * (c1 * c1 + c1 * c2 + c2 * c2) / 6 + G)
+        for c1, c2 in itertools.pairwise(depths)
+    )
+
+
+def test_barrier_case_energy_matches_the_hand_integral():
     case = load_case(BARRIER)
     evidence = case.vehicles[0].crush
     assert evidence.depths == pytest.approx([0.25, 0.437, 0.456, 0.439, 0.377, 0.273])
-    expected = crush.crush_energy(jnp.asarray(evidence.depths), 1.787, 63353.0, 849165.0)
+    expected = _hand_energy(evidence.depths, 1.787, 63353.0, 849165.0)
     (result,) = analyse_case(list(case.vehicles))
-    assert result.energy == pytest.approx(float(expected), rel=1e-12)
-    assert result.ees == pytest.approx(math.sqrt(2 * float(expected) / 1520.0), rel=1e-12)
+    assert result.energy == pytest.approx(expected, rel=1e-12)
+    assert result.ees == pytest.approx(math.sqrt(2 * expected / 1520.0), rel=1e-12)
     # Within 15% of the tested 48.1 km/h (the fit's largest residual is this test's).
     assert result.ees == pytest.approx(48.1 / 3.6, rel=0.15)
 
@@ -51,9 +57,8 @@ def test_front_to_side_case():
     assert v1.mass_kg * r1.delta_v == pytest.approx(v2.mass_kg * r2.delta_v, rel=1e-12)
     assert r1.correction_factor == pytest.approx(1 + math.tan(math.radians(15)) ** 2)
     prior = crush_stiffness_prior(3, "front")
-    depths = jnp.asarray([d * INCH for d in (8, 13, 15, 14, 11, 6)])
-    plain = crush.crush_energy(depths, 60 * INCH, prior.A, prior.B, prior.G)
-    assert r1.energy == pytest.approx(r1.correction_factor * float(plain), rel=1e-12)
+    plain = _hand_energy([d * INCH for d in (8, 13, 15, 14, 11, 6)], 60 * INCH, prior.A, prior.B, prior.G)
+    assert r1.energy == pytest.approx(r1.correction_factor * plain, rel=1e-12)
     assert math.degrees(r2.pdof) == pytest.approx(75.0)
     assert 0 < r1.gamma < 1 and 0 < r2.gamma <= 1
     # Restitution scales both delta-V by (1 + e).
@@ -68,7 +73,7 @@ F0 = r"vehicles\[0\]\.crush"
     ("change", "pattern"),
     [
         ({"depths": ["1 in"] * 7}, F0 + r"\.depths = .*7 values given; CRASH3 profiles have 2, 4 or 6"),
-        ({"depths": ["1 in", "-2 in"]}, F0 + r"\.depths = .*depth 2 is -0.0508 m"),
+        ({"depths": ["1 in", "-2 in"]}, F0 + r"\.depths = .*depths\[1\] = -0\.0508 m is negative"),
         ({"width": "0 in"}, F0 + r"\.width = '0 in': the damage width L must be positive"),
         ({"pdof": "-50 deg"}, F0 + r"\.pdof = '-50 deg': the principal force is -50\.0 deg.*45 deg"),
         ({"pdof": "-50 deg", "energy_correction": "revised"}, None),

@@ -1,4 +1,4 @@
-"""Fitting crush coefficients to barrier tests (invrecon.crushfit)."""
+"""Reading barrier tests (invrecon.data.nhtsa) and fitting crush coefficients (invrecon.calibration)."""
 
 import math
 from pathlib import Path
@@ -9,17 +9,15 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from invrecon import crushfit
-from invrecon.crushfit import BarrierTest, CrushFitError, fit_crush_coefficients
+from invrecon.calibration import crush as crushfit
+from invrecon.calibration.crush import CrushFitError, fit_crush_coefficients
+from invrecon.data import nhtsa
+from invrecon.data.nhtsa import BarrierTest, BarrierTestError
 from invrecon.models import crush
-from invrecon.units import MPH
+from invrecon.units import KILOMETRE_PER_HOUR, MPH
 
 ROOT = Path(__file__).resolve().parents[1]
-NHTSA = next(
-    p / "data" / "nhtsa_frontal_rigid_barrier_tests.csv"
-    for p in (ROOT / "shared", ROOT.parent / "shared")
-    if (p / "data" / "nhtsa_frontal_rigid_barrier_tests.csv").exists()
-)
+NHTSA = ROOT / "data" / "nhtsa_frontal_rigid_barrier_tests.csv"
 
 B0, B1 = 2.5, 18.0  # true intercept [m/s] and slope [1/s]
 MS, LS = 1500.0, 1.7  # standard test mass [kg] and width [m]
@@ -186,7 +184,7 @@ test_no,test_date,make,model,model_year,mass_kg,speed_kmh,vehicle_width_mm,damag
 def test_reader_rejects_bad_rows_with_reasons(tmp_path):
     path = tmp_path / "tests.csv"
     path.write_text(CSV)
-    data = crushfit.read_barrier_tests(path)
+    data = nhtsa.read_barrier_tests(path)
     reasons = {r.test_no: r.reason for r in data.rejected}
     assert "c1_mm = -500: negative crush" in reasons[12]
     assert "3 crush points" in reasons[13] and "2, 4 or 6" in reasons[13]
@@ -200,7 +198,7 @@ def test_reader_rejects_bad_rows_with_reasons(tmp_path):
     assert any("vehicle width stands in" in n for n in kept[11].notes)
     # Repeated impacts: cumulative energy, root of the sum of squared speeds.
     assert data.series == [(20, 21, 22, 24)]
-    kmh = crushfit.KILOMETRE_PER_HOUR
+    kmh = KILOMETRE_PER_HOUR
     assert kept[22].energy_speed == pytest.approx(kmh * math.sqrt(16**2 + 32**2 + 32**2))
     assert kept[20].energy_speed == pytest.approx(16 * kmh)
 
@@ -208,15 +206,15 @@ def test_reader_rejects_bad_rows_with_reasons(tmp_path):
 def test_reader_missing_column_and_file(tmp_path):
     path = tmp_path / "bad.csv"
     path.write_text("make,model\nA,B\n")
-    with pytest.raises(CrushFitError, match=r"missing column.*model_year"):
-        crushfit.read_barrier_tests(path)
-    with pytest.raises(CrushFitError, match="cannot be read"):
-        crushfit.read_barrier_tests(tmp_path / "absent.csv")
+    with pytest.raises(BarrierTestError, match=r"missing column.*model_year"):
+        nhtsa.read_barrier_tests(path)
+    with pytest.raises(BarrierTestError, match="cannot be read"):
+        nhtsa.read_barrier_tests(tmp_path / "absent.csv")
 
 
 def test_nhtsa_export():
     """The NHTSA export as published: the README's bad rows and repeated impacts are found."""
-    data = crushfit.read_barrier_tests(NHTSA)
+    data = nhtsa.read_barrier_tests(NHTSA)
     reasons = {r.test_no: r.reason for r in data.rejected}
     for bad in (2037, 2329, 2380, 4417, 4418, 4419, *range(4671, 4688)):
         assert bad in reasons, bad
@@ -230,8 +228,8 @@ def test_nhtsa_export():
     for first, last in found - set(readme_series):
         assert not kept & set(range(first, last + 1))
     assert "2178" in reasons[2179]
-    groups = crushfit.group_tests(data.tests)
-    accord = crushfit.select_groups(groups, "honda accord 2001")
+    groups = nhtsa.group_tests(data.tests)
+    accord = nhtsa.select_groups(groups, "honda accord 2001")
     assert list(accord) == ["2001 HONDA ACCORD"]
     assert [t.test_no for t in accord["2001 HONDA ACCORD"]] == [3787, 3807, 4319]
     fit = fit_crush_coefficients(accord["2001 HONDA ACCORD"], intercept="forced")

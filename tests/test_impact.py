@@ -9,9 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-import invrecon  # noqa: F401  (float64)
 from invrecon.models.impact import (
-    MAX_CONDITION_NUMBER,
     ImpactVehicle,
     angular_momentum_residuals,
     approach_condition_number,
@@ -23,7 +21,6 @@ from invrecon.models.impact import (
     critical_impulse_ratio,
     pendulum_collision_experiment,
     planar_impact,
-    validate_approach_directions,
     validate_planar_impact,
 )
 from invrecon.units import DEGREE, FOOT, INCH, MPH, POUND_FORCE, STANDARD_GRAVITY
@@ -187,10 +184,10 @@ def test_seed_000_barrier_impulse():
     """
     mass = 4500 * POUND_FORCE / STANDARD_GRAVITY
     heading = 25 * DEGREE
-    from invrecon.models.impact import _rotate
+    from invrecon.models.geometry import rotate
 
     # the impact centre lies on the barrier face straight across from the CG: a central impact
-    centre = _rotate(-heading, jnp.array([0.0, 0.9]))
+    centre = rotate(-heading, jnp.array([0.0, 0.9]))
     car = ImpactVehicle(
         mass, 3000.0, centre, heading, 60 * MPH * jnp.array([math.cos(heading), math.sin(heading)])
     )
@@ -283,10 +280,10 @@ def random_impact(rng):
 
 def cg_positions(v1, v2):
     """CG positions with vehicle 1 at the origin: both impact centres meet at one point."""
-    from invrecon.models.impact import _rotate
+    from invrecon.models.geometry import rotate
 
-    centre = _rotate(v1.heading, v1.impact_centre)
-    return jnp.zeros(2), centre - _rotate(v2.heading, v2.impact_centre)
+    centre = rotate(v1.heading, v1.impact_centre)
+    return jnp.zeros(2), centre - rotate(v2.heading, v2.impact_centre)
 
 
 def momenta(vehicles, positions, velocities, yaw_rates, point):
@@ -446,9 +443,9 @@ def test_crash_linear_momentum_recovers_impact_speeds_of_the_worksheet():
         atol=1e-10,
     )
     assert float(s.condition_number) == pytest.approx(1.0)
-    from invrecon.models.impact import _rotate
+    from invrecon.models.geometry import rotate
 
-    arms = jnp.stack([_rotate(v.heading, v.impact_centre) for v in (honda, ford)])
+    arms = jnp.stack([rotate(v.heading, v.impact_centre) for v in (honda, ford)])
     residual = angular_momentum_residuals(
         jnp.array([honda.mass, ford.mass]),
         jnp.array([honda.yaw_inertia, ford.yaw_inertia]),
@@ -477,16 +474,6 @@ def test_condition_number_matches_numpy(degrees):
     a, b = 0.3, 0.3 + degrees * DEGREE
     u = np.array([[math.cos(a), math.cos(b)], [math.sin(a), math.sin(b)]])
     assert float(approach_condition_number(a, b)) == pytest.approx(np.linalg.cond(u), rel=1e-10)
-
-
-def test_nearly_parallel_approach_is_refused():
-    assert validate_approach_directions(0.0, 90 * DEGREE) == pytest.approx(1.0)
-    limit = 2 * math.degrees(math.atan(1 / MAX_CONDITION_NUMBER))  # 11.42 deg
-    validate_approach_directions(0.0, (limit + 0.1) * DEGREE)
-    with pytest.raises(ValueError, match=r"5\.0 deg from parallel \(condition number 22\.9 > 10\)"):
-        validate_approach_directions(0.0, 5 * DEGREE, field="impact")
-    with pytest.raises(ValueError, match="from parallel"):
-        validate_approach_directions(0.0, 177 * DEGREE)
 
 
 # --------------------------------------------------------------------------------------------------

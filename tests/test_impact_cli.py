@@ -11,9 +11,9 @@ import pytest
 from typer.testing import CliRunner
 
 from invrecon.case import CaseError, load_case, parse_case
-from invrecon.case_impact import planar_impact_inputs
 from invrecon.cli import app
 from invrecon.units import FOOT, MPH, POUND_FORCE
+from invrecon.workflows.impact import planar_impact_inputs
 
 CASE = Path(__file__).resolve().parents[1] / "cases" / "sae_2020_0639_pim_honda_crownvic.toml"
 FT_LB = POUND_FORCE * FOOT

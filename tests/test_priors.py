@@ -8,7 +8,7 @@ import jax
 import numpy as np
 import pytest
 
-from invrecon import priors
+from invrecon.data import priors
 from invrecon.models import crush
 from invrecon.units import FOOT, INCH, MPH, POUND_FORCE, STANDARD_GRAVITY
 

@@ -1,4 +1,4 @@
-"""The inverse reconstruction (issue 5) on the intersection case: round trip, intervals, crash3, CLI.
+"""The inverse reconstruction on the intersection case: round trip, intervals, crash3, CLI.
 
 The optax solve compiles once (about 40 s on 2 cores) and is shared by the tests through a module
 fixture; the other tests use the cheap parts (residuals, the closed form, the schema).
@@ -17,13 +17,13 @@ from typer.testing import CliRunner
 
 from invrecon.case import CaseError, SeparationSpec, load_case, parse_case
 from invrecon.cli import app
+from invrecon.data.priors import friction_prior, yaw_inertia_prior
 from invrecon.inverse import build_problem, crash3_estimate, predict, residuals, solve_problem
 from invrecon.inverse.crash3 import turn_variants
 from invrecon.inverse.result import _screened_starts, laplace_covariance
 from invrecon.inverse.solvers import _distance_to_minimum
-from invrecon.priors import friction_prior, yaw_inertia_prior
-from invrecon.simulation import simulate_vehicle
 from invrecon.units import FOOT, POUND_FORCE, to_si
+from invrecon.workflows.spin_out import simulate_vehicle
 
 from .conftest import CASES
 
@@ -112,11 +112,10 @@ def test_intervals_are_ordered_and_narrower_than_the_priors(solved, problem):
     assert (friction.hi - friction.lo) / (2 * 1.96) < prior.spread
 
 
-def test_crash3_first_estimate_within_15_percent(problem):
+def test_crash3_first_estimate_within_1_percent(problem):
     estimate = crash3_estimate(problem)
     assert estimate.method == "SPIN2 + trajectory option + linear momentum"
     assert estimate.trajectory_converged.all()
-    np.testing.assert_allclose(estimate.impact_speed, TRUE_SPEED, rtol=0.15)
     # Measured: 0.03 % and 0.07 %; the remaining bar is the case's rounding and the priors.
     np.testing.assert_allclose(estimate.impact_speed, TRUE_SPEED, rtol=0.01)
     assert estimate.damage_delta_v is not None and np.all(estimate.damage_delta_v > 0)
@@ -155,7 +154,7 @@ def test_turn_variants_are_the_neighbouring_turn_counts(problem):
 
 
 def test_payload_has_the_documented_keys(solved):
-    from invrecon.cli_solve import result_payload
+    from invrecon.cli.solve import result_payload
 
     payload = json.loads(json.dumps(result_payload(solved), allow_nan=False))
     assert payload["converged"] is True and payload["method"] == "optax"
@@ -169,7 +168,7 @@ def test_payload_has_the_documented_keys(solved):
     assert accord["ees_mps"]["lo"] is None and accord["ees_mps"]["value"] > 0
     assert set(payload["unknowns"]) == set(solved.unknowns)
     assert payload["vehicles"]["accord"]["rest_fit"]["miss_m"] < 0.05
-    assert payload["evaluations"] >= 2 and payload["residual_evaluations"] >= 0
+    assert payload["evaluations"] >= 2 and payload["residual_evaluations"] >= 1
 
 
 def test_the_secondary_start_is_seeded_by_another_turn_count(solved, problem):

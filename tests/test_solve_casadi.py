@@ -1,4 +1,4 @@
-"""The CasADi/IPOPT path of the inverse reconstruction (issue 5) against optax + Levenberg-Marquardt.
+"""The CasADi/IPOPT path of the inverse reconstruction against optax + Levenberg-Marquardt.
 
 Both solvers minimise the same JAX objective on the intersection case; the module fixtures solve it
 once with each (compiling the problem's functions once, about a minute on 2 cores) and the tests
@@ -13,7 +13,8 @@ from typer.testing import CliRunner
 
 import invrecon.inverse.casadi_solver as casadi_solver
 from invrecon.case import load_case
-from invrecon.cli import EXIT_NOT_CONVERGED, app
+from invrecon.cli import app
+from invrecon.cli._common import EXIT_NOT_CONVERGED
 from invrecon.inverse import METHODS, build_problem, solve_problem
 from invrecon.inverse.casadi_solver import ipopt_options, solve_casadi
 from invrecon.inverse.problem import SPEED_KIND

@@ -1,4 +1,4 @@
-"""The inverse reconstruction (issue 5) on the synthetic cases: round trips, crash3, misfit, coverage.
+"""The inverse reconstruction on the synthetic cases: round trips, crash3, misfit, coverage.
 
 Cases: ``cases/synthetic_offset_rear_end.toml`` and ``cases/synthetic_oblique_front_to_side.toml``
 (written by ``benchmarks/make_synthetic_cases.py`` from invrecon's own forward model at the truth of
@@ -107,7 +107,6 @@ def test_crash3_oblique_within_15_percent_through_the_trajectory_option(problems
     truth = np.asarray(problem.truth())
     estimate = crash3_estimate(problem)
     assert estimate.method == "SPIN2 + trajectory option + linear momentum"
-    np.testing.assert_allclose(estimate.impact_speed, truth[:2], rtol=0.15)
     np.testing.assert_allclose(estimate.impact_speed, truth[:2], rtol=0.01)  # measured: 0.11 %, 0.01 %
     _, impact = impact_at(problem.structure, problem.known, jnp.asarray(truth))
     true_separation = np.asarray(impact.post_velocity)

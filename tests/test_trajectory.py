@@ -15,7 +15,7 @@ from invrecon.models.trajectory import (
     Settings,
     friction_at,
     rest_state,
-    rest_state_fast,
+    rest_state_forward,
     separation_state,
     trajectory,
 )
@@ -23,7 +23,7 @@ from invrecon.units import FOOT, STANDARD_GRAVITY
 from invrecon.vehicle import Aerodynamics, WheelConditions
 
 rest_jit = jax.jit(rest_state, static_argnames="settings")
-fast_jit = jax.jit(rest_state_fast, static_argnames="settings")
+fast_jit = jax.jit(rest_state_forward, static_argnames="settings")
 
 
 def test_fiala_is_linear_small_and_saturates_smoothly():
@@ -129,7 +129,7 @@ def test_vmap_over_parameter_sets_equals_the_loop(accord):
     masses = jnp.array([1380.0, 1445.0, 1520.0])
 
     def run(mu, mass):
-        return rest_state_fast(
+        return rest_state_forward(
             dataclasses.replace(vehicle, mass=mass), wheels, dataclasses.replace(scene, friction=mu), initial
         ).state.as_array()
 

@@ -1,4 +1,4 @@
-"""The inverse reconstruction: from scene evidence to impact speeds with uncertainty (issue 5).
+"""The inverse reconstruction: from scene evidence to impact speeds with uncertainty.
 
 :func:`build_problem` turns a case with ``[solve]`` and ``[impact]`` sections into a :class:`Problem`
 (named unknowns with bounds and priors, the forward chain, weighted residuals); :func:`solve_problem`

@@ -29,9 +29,10 @@ import numpy as np
 from jax import Array
 
 from invrecon.inverse.problem import Evidence, Known, Problem, Structure, impact_at, spin_out_inputs
+from invrecon.models.geometry import rotate
 from invrecon.models.impact import MAX_CONDITION_NUMBER, approach_condition_number, crash_linear_momentum
 from invrecon.models.spin import spin2_separation
-from invrecon.models.trajectory import PlanarState, rest_state_fast, separation_state
+from invrecon.models.trajectory import PlanarState, rest_state_forward, separation_state
 
 TRAJECTORY_ITERATIONS = 16
 """Broyden iterations at most of the trajectory option (one spin-out simulation per vehicle each)."""
@@ -109,7 +110,7 @@ def trajectory_option(
             initial = PlanarState(
                 x=position[0], y=position[1], heading=heading, velocity_x=w[0], velocity_y=w[1], yaw_rate=w[2]
             )
-            out = rest_state_fast(vehicle, wheel, scene, initial, structure.settings).state
+            out = rest_state_forward(vehicle, wheel, scene, initial, structure.settings).state
             return (jnp.stack([out.x, out.y, out.heading]) - rest) / sd
 
         def spin(target):
@@ -256,7 +257,7 @@ def _momentum_split(problem: Problem, velocities: np.ndarray) -> tuple[np.ndarra
     for i, vid in enumerate(problem.vehicle_ids):
         pdof = problem.case.vehicle(vid).crush.principal_direction()
         heading = float(known.heading[i])
-        force = -np.array([math.cos(heading + pdof), math.sin(heading + pdof)])
+        force = -np.asarray(rotate(heading, np.array([math.cos(pdof), math.sin(pdof)])))
         change = damage[i] * force
         approach = np.array([math.cos(directions[i]), math.sin(directions[i])])
         speeds.append(float(approach @ (velocities[i] - change)))

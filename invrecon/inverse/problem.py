@@ -1,7 +1,7 @@
 """The inverse problem of a case: named unknowns with bounds and priors, the forward chain, residuals.
 
 The forward chain (DESIGN.md): unknowns theta -> planar impact mechanics (Brach; seed 002 Appendix A)
--> each vehicle's separation state -> trajectory to rest (:func:`rest_state_fast`, forward-mode
+-> each vehicle's separation state -> trajectory to rest (:func:`rest_state_forward`, forward-mode
 differentiable) -> rest residuals; the normal (crush) energy loss of the impact against the CRASH3
 crush energy of the measured profiles (seed 001, eqs. 2 to 5, 34) -> energy residual; event-data-
 recorder readings -> their residuals; priors -> prior residuals. Each residual is weighted by its
@@ -25,15 +25,23 @@ import jax.numpy as jnp
 from jax import Array
 
 from invrecon.case import Case
-from invrecon.case_crush import analyse_case, analyse_vehicle
-from invrecon.case_impact import planar_impact_inputs
-from invrecon.case_solve import parse_unknown_name
-from invrecon.models.impact import ImpactVehicle, PlanarImpact, _unrotate, planar_impact
-from invrecon.models.trajectory import PlanarState, Scene, Settings, rest_state_fast
-from invrecon.priors import friction_prior, impact_parameter_prior, yaw_inertia_prior
-from invrecon.simulation import scene_from_case, settings_from_case, spin2_parameters
+from invrecon.case.solve import parse_unknown_name
+from invrecon.config import enable_float64
+from invrecon.data.priors import (
+    crush_stiffness_prior,
+    friction_prior,
+    impact_parameter_prior,
+    yaw_inertia_prior,
+)
+from invrecon.models.geometry import unrotate
+from invrecon.models.impact import ImpactVehicle, PlanarImpact, planar_impact
+from invrecon.models.trajectory import PlanarState, Scene, Settings, rest_state_forward
 from invrecon.units import STANDARD_GRAVITY, to_si
 from invrecon.vehicle import Vehicle, WheelConditions, pytree
+from invrecon.workflows.damage import analyse_case, analyse_vehicle
+from invrecon.workflows.impact import planar_impact_inputs
+from invrecon.workflows.inputs import scene_from_case, settings_from_case, vehicle_model, wheel_conditions
+from invrecon.workflows.spin_out import spin2_parameters
 
 SPEED_KIND = "speed"
 
@@ -176,7 +184,7 @@ def impact_at(structure: Structure, known: Known, theta: Array) -> tuple[dict[st
             ImpactVehicle(
                 mass=p["mass"][i],
                 yaw_inertia=p["yaw_inertia"][i],
-                impact_centre=known.impact_centre[i] + _unrotate(known.heading[i], shift),
+                impact_centre=known.impact_centre[i] + unrotate(known.heading[i], shift),
                 heading=known.heading[i],
                 velocity=velocity[i],
                 yaw_rate=known.yaw_rate[i],
@@ -229,7 +237,7 @@ def predict(structure: Structure, known: Known, theta: Array) -> Prediction:
     vehicles, wheels, scene = spin_out_inputs(known, p)
 
     def one(vehicle, wheel, initial):
-        return rest_state_fast(vehicle, wheel, scene, initial, structure.settings)
+        return rest_state_forward(vehicle, wheel, scene, initial, structure.settings)
 
     rest = jax.vmap(one)(vehicles, wheels, separation)
     rest_array = jnp.stack([rest.state.x, rest.state.y, rest.state.heading], axis=-1)
@@ -361,6 +369,8 @@ def _quantity(value, kind: str, field: str) -> float:
 def build_problem(case: Case, settings: Settings | None = None) -> Problem:
     """The inverse problem of a case with ``[solve]`` and ``[impact]`` sections.
 
+    Enables JAX's float64 (:func:`invrecon.config.enable_float64`).
+
     Raises
     ------
     ValueError
@@ -369,27 +379,83 @@ def build_problem(case: Case, settings: Settings | None = None) -> Problem:
         rest position, no crush profile pair and no event-data-recorder speed); each message names
         the field.
     """
-    solve = case.solve
-    if solve is None:
+    enable_float64()
+    impact_ids = _impacting_vehicles(case)
+    vehicle1, vehicle2, keywords = planar_impact_inputs(case)
+    specs = [case.vehicle(i) for i in impact_ids]
+    impulse_kind = "fraction" if "impulse_ratio_fraction" in keywords else "ratio"
+    crush_energy, crush_available, notes = _crush_evidence(case, specs)
+    edr = _edr_evidence(case, impact_ids)
+    rest, rest_sd, rest_weight = _rest_evidence(specs)
+    if float(jnp.sum(rest_weight)) == 0 and not crush_available and float(jnp.sum(edr["speed_w"])) == 0:
+        raise ValueError(
+            "solve: the case gives no evidence that determines the impact speeds: no rest position "
+            "([vehicles.rest]), no crush profiles on both vehicles ([vehicles.crush]) and no "
+            "event-data-recorder speed ([[edr]]); add evidence, or the answer would be the priors alone"
+        )
+    known = _known_inputs(case, specs, (vehicle1, vehicle2), keywords)
+    unknowns = _unknowns(case, impact_ids, specs, known, impulse_kind, crush_available)
+    structure = Structure(
+        slots=tuple((u.kind, u.vehicle) for u in unknowns),
+        settings=settings if settings is not None else settings_from_case(case),
+        impulse_kind=impulse_kind,
+    )
+    evidence = Evidence(
+        rest=rest,
+        rest_sd=rest_sd,
+        rest_weight=rest_weight,
+        crush_energy=crush_energy,
+        crush_sd=jnp.asarray(case.solve.crush_energy_sd * jnp.maximum(jnp.sum(crush_energy), 1.0)),
+        crush_weight=jnp.asarray(1.0 if crush_available else 0.0),
+        edr_speed=edr["speed"],
+        edr_speed_sd=edr["speed_sd"],
+        edr_speed_weight=edr["speed_w"],
+        edr_delta_v=edr["dv"],
+        edr_delta_v_sd=edr["dv_sd"],
+        edr_delta_v_weight=edr["dv_w"],
+        edr_longitudinal=edr["longitudinal"],
+        prior_centre=jnp.array([u.centre for u in unknowns]),
+        prior_spread=jnp.array([u.spread if u.prior != "flat" else 1.0 for u in unknowns]),
+        prior_weight=jnp.array([0.0 if u.prior == "flat" else 1.0 for u in unknowns]),
+        prior_log=jnp.array([1.0 if u.prior == "lognormal" else 0.0 for u in unknowns]),
+    )
+    return Problem(
+        case=case,
+        vehicle_ids=impact_ids,
+        unknowns=unknowns,
+        structure=structure,
+        known=known,
+        evidence=evidence,
+        crush_available=crush_available,
+        notes=notes,
+        spin2=jnp.array([spin2_parameters(case, spec) for spec in specs]),
+        damage_delta_v=(
+            jnp.array([r.delta_v for r in analyse_case(specs, keywords["restitution"])])
+            if crush_available
+            else None
+        ),
+    )
+
+
+def _impacting_vehicles(case: Case) -> tuple[str, str]:
+    """The ids of ``[impact]``'s vehicles, after checking that ``[solve]`` and ``[impact]`` exist and
+    name the same two."""
+    if case.solve is None:
         raise ValueError("solve: the case has no [solve] section; it names the unknowns (docs/case-files.md)")
     if case.impact is None:
         raise ValueError("impact: the case has no [impact] section; the solve needs the impact configuration")
     impact_ids = tuple(v.id for v in case.impact.vehicles)
-    solve_ids = tuple(v.id for v in solve.vehicles)
+    solve_ids = tuple(v.id for v in case.solve.vehicles)
     if set(solve_ids) != set(impact_ids):
         raise ValueError(
             f"solve.vehicles: ids {', '.join(solve_ids)} do not match impact.vehicles "
             f"({', '.join(impact_ids)}); give the impact position of each impacting vehicle"
         )
-    vehicle1, vehicle2, keywords = planar_impact_inputs(case)
-    specs = [case.vehicle(i) for i in impact_ids]
-    positions = {v.id: (v.x, v.y) for v in solve.vehicles}
-    bounds = {v.id: v.speed_bounds for v in solve.vehicles}
-    impulse_kind = "fraction" if "impulse_ratio_fraction" in keywords else "ratio"
-    impulse_value = keywords.get("impulse_ratio_fraction", keywords.get("impulse_ratio"))
-    notes: list[str] = []
+    return impact_ids
 
-    # evidence
+
+def _rest_evidence(specs) -> tuple[Array, Array, Array]:
+    """Measured rest (x, y, heading) of each vehicle (2, 3), their sds, and a weight 1 where given."""
     rest = jnp.zeros((2, 3))
     rest_sd = jnp.ones((2, 3))
     rest_weight = jnp.zeros(2)
@@ -398,21 +464,27 @@ def build_problem(case: Case, settings: Settings | None = None) -> Problem:
             rest = rest.at[i].set(jnp.array([spec.rest.x, spec.rest.y, spec.rest.heading]))
             rest_sd = rest_sd.at[i].set(jnp.array([spec.rest.x_sd, spec.rest.y_sd, spec.rest.heading_sd]))
             rest_weight = rest_weight.at[i].set(1.0)
+    return rest, rest_sd, rest_weight
+
+
+def _crush_evidence(case: Case, specs) -> tuple[Array, bool, tuple[str, ...]]:
+    """Each vehicle's CRASH3 crush energy [J] (2,), whether both have profiles, and a note if one has."""
     with_crush = [spec.crush is not None for spec in specs]
-    crush_energy = jnp.zeros(2)
-    crush_available = all(with_crush)
-    if crush_available:
+    if all(with_crush):
         fields = [f"vehicles[{case.vehicles.index(spec)}]" for spec in specs]
-        crush_energy = jnp.array([analyse_vehicle(s, f).energy for s, f in zip(specs, fields, strict=True)])
-    elif any(with_crush):
-        notes.append(
+        return jnp.array([analyse_vehicle(s, f).energy for s, f in zip(specs, fields, strict=True)]), True, ()
+    notes = ()
+    if any(with_crush):
+        notes = (
             "crush energy not used: only one impacting vehicle has a crush profile, and the impact's "
-            "normal energy loss is the two vehicles' crush together"
+            "normal energy loss is the two vehicles' crush together",
         )
-    crush_sd = solve.crush_energy_sd * jnp.maximum(jnp.sum(crush_energy), 1.0)
-    edr = {
-        name: jnp.zeros(2) for name in ("speed", "speed_sd", "speed_w", "dv", "dv_sd", "dv_w", "longitudinal")
-    }
+    return jnp.zeros(2), False, notes
+
+
+def _edr_evidence(case: Case, impact_ids: tuple[str, str]) -> dict[str, Array]:
+    """The ``[[edr]]`` readings per impacting vehicle: speed and delta-V with sds and weights."""
+    edr = {name: jnp.zeros(2) for name in ("speed", "speed_w", "dv", "dv_w", "longitudinal")}
     edr["speed_sd"] = jnp.ones(2)
     edr["dv_sd"] = jnp.ones(2)
     for index, record in enumerate(case.edr):
@@ -427,54 +499,52 @@ def build_problem(case: Case, settings: Settings | None = None) -> Problem:
             edr["speed_sd"] = edr["speed_sd"].at[i].set(record.speed_sd)
             edr["speed_w"] = edr["speed_w"].at[i].set(1.0)
         if record.delta_v is not None:
+            longitudinal = 1.0 if record.delta_v_component == "longitudinal" else 0.0
             edr["dv"] = edr["dv"].at[i].set(record.delta_v)
             edr["dv_sd"] = edr["dv_sd"].at[i].set(record.delta_v_sd)
             edr["dv_w"] = edr["dv_w"].at[i].set(1.0)
-            edr["longitudinal"] = (
-                edr["longitudinal"].at[i].set(1.0 if record.delta_v_component == "longitudinal" else 0.0)
-            )
-    if float(jnp.sum(rest_weight)) == 0 and not crush_available and float(jnp.sum(edr["speed_w"])) == 0:
-        raise ValueError(
-            "solve: the case gives no evidence that determines the impact speeds: no rest position "
-            "([vehicles.rest]), no crush profiles on both vehicles ([vehicles.crush]) and no "
-            "event-data-recorder speed ([[edr]]); add evidence, or the answer would be the priors alone"
-        )
+            edr["longitudinal"] = edr["longitudinal"].at[i].set(longitudinal)
+    return edr
 
-    # known inputs
-    masses = jnp.array([spec.mass_kg for spec in specs])
-    inertias = jnp.array([spec.yaw_inertia for spec in specs])
-    velocities = [vehicle1.velocity, vehicle2.velocity]
-    speeds = jnp.array([float(jnp.linalg.norm(v)) for v in velocities])
-    directions = jnp.array([math.atan2(float(v[1]), float(v[0])) for v in velocities])
-    vehicle_trees = [spec.to_vehicle() for spec in specs]
-    wheel_trees = [spec.to_wheel_conditions() for spec in specs]
-    stacked_vehicles = jax.tree_util.tree_map(lambda a, b: jnp.stack([a, b]), *vehicle_trees)
-    stacked_wheels = jax.tree_util.tree_map(lambda a, b: jnp.stack([a, b]), *wheel_trees)
-    known = Known(
+
+def _known_inputs(case: Case, specs, impact_vehicles, keywords: dict) -> Known:
+    """The fixed inputs of the forward chain at the case's values (the unknowns' defaults)."""
+    positions = {v.id: (v.x, v.y) for v in case.solve.vehicles}
+    velocities = [v.velocity for v in impact_vehicles]
+    stacked_vehicles = _stack([vehicle_model(spec) for spec in specs])
+    stacked_wheels = _stack([wheel_conditions(spec) for spec in specs])
+    return Known(
         vehicles=stacked_vehicles,
         wheels=stacked_wheels,
         not_locked=1.0 - stacked_wheels.locked,
         scene=scene_from_case(case),
-        impact_centre=jnp.stack([vehicle1.impact_centre, vehicle2.impact_centre]),
-        heading=jnp.array([float(vehicle1.heading), float(vehicle2.heading)]),
-        yaw_rate=jnp.array([float(vehicle1.yaw_rate), float(vehicle2.yaw_rate)]),
-        position=jnp.array([positions[i] for i in impact_ids]),
+        impact_centre=jnp.stack([v.impact_centre for v in impact_vehicles]),
+        heading=jnp.array([float(v.heading) for v in impact_vehicles]),
+        yaw_rate=jnp.array([float(v.yaw_rate) for v in impact_vehicles]),
+        position=jnp.array([positions[spec.id] for spec in specs]),
         crush_plane_angle=jnp.asarray(keywords["crush_plane_angle"]),
-        speed=speeds,
-        direction=directions,
+        speed=jnp.array([float(jnp.linalg.norm(v)) for v in velocities]),
+        direction=jnp.array([math.atan2(float(v[1]), float(v[0])) for v in velocities]),
         restitution=jnp.asarray(keywords["restitution"]),
-        impulse=jnp.asarray(impulse_value),
+        impulse=jnp.asarray(keywords.get("impulse_ratio_fraction", keywords.get("impulse_ratio"))),
         impact_offset=jnp.asarray(0.0),
         friction=jnp.asarray(case.scene.friction),
-        mass=masses,
-        yaw_inertia=inertias,
+        mass=jnp.array([spec.mass_kg for spec in specs]),
+        yaw_inertia=jnp.array([spec.yaw_inertia for spec in specs]),
         stiffness=jnp.ones(2),
         wheel_drag=jnp.zeros(2),
     )
 
-    # unknowns
+
+def _stack(trees):
+    """Two pytrees of the same structure stacked leaf by leaf (leading axis 2)."""
+    return jax.tree_util.tree_map(lambda a, b: jnp.stack([a, b]), *trees)
+
+
+def _unknowns(case: Case, impact_ids, specs, known: Known, impulse_kind: str, crush_available: bool):
+    """The ``[solve]`` unknowns with their bounds and priors, after checking that each applies."""
     unknowns = []
-    for index, name in enumerate(solve.unknowns):
+    for index, name in enumerate(case.solve.unknowns):
         kind, vehicle_id = parse_unknown_name(name)
         field = f"solve.unknowns[{index}]"
         vehicle = -1
@@ -495,136 +565,115 @@ def build_problem(case: Case, settings: Settings | None = None) -> Problem:
                 f"{field} = {name!r}: a crush stiffness is unknown only where both impacting vehicles "
                 "have crush profiles"
             )
-        unknowns.append(_unknown(case, name, kind, vehicle, specs, known, bounds, solve.priors.get(name)))
+        default = _DEFAULT_PRIORS[kind](case, kind, specs[vehicle] if vehicle >= 0 else None, vehicle, known)
+        unknowns.append(_with_override(name, kind, vehicle, default, case.solve.priors.get(name)))
     if not any(u.kind == SPEED_KIND for u in unknowns):
         raise ValueError("solve.unknowns: name at least one impact speed (speed.<vehicle id>)")
-    structure = Structure(
-        slots=tuple((u.kind, u.vehicle) for u in unknowns),
-        settings=settings if settings is not None else settings_from_case(case),
-        impulse_kind=impulse_kind,
-    )
-    weight = jnp.array([0.0 if u.prior == "flat" else 1.0 for u in unknowns])
-    evidence = Evidence(
-        rest=rest,
-        rest_sd=rest_sd,
-        rest_weight=rest_weight,
-        crush_energy=crush_energy,
-        crush_sd=jnp.asarray(crush_sd),
-        crush_weight=jnp.asarray(1.0 if crush_available else 0.0),
-        edr_speed=edr["speed"],
-        edr_speed_sd=edr["speed_sd"],
-        edr_speed_weight=edr["speed_w"],
-        edr_delta_v=edr["dv"],
-        edr_delta_v_sd=edr["dv_sd"],
-        edr_delta_v_weight=edr["dv_w"],
-        edr_longitudinal=edr["longitudinal"],
-        prior_centre=jnp.array([u.centre for u in unknowns]),
-        prior_spread=jnp.array([u.spread if u.prior != "flat" else 1.0 for u in unknowns]),
-        prior_weight=weight,
-        prior_log=jnp.array([1.0 if u.prior == "lognormal" else 0.0 for u in unknowns]),
-    )
-    return Problem(
-        case=case,
-        vehicle_ids=impact_ids,
-        unknowns=tuple(unknowns),
-        structure=structure,
-        known=known,
-        evidence=evidence,
-        crush_available=crush_available,
-        notes=tuple(notes),
-        spin2=jnp.array([spin2_parameters(case, spec) for spec in specs]),
-        damage_delta_v=(
-            jnp.array([r.delta_v for r in analyse_case(specs, keywords["restitution"])])
-            if crush_available
-            else None
-        ),
+    return tuple(unknowns)
+
+
+class _Default(NamedTuple):
+    """An unknown's default prior: its form, centre, spread, bounds [SI] and source."""
+
+    prior: str
+    centre: float
+    spread: float
+    lower: float
+    upper: float
+    source: str
+
+
+def _speed_default(case, kind, spec, vehicle, known) -> _Default:
+    lower, upper = next(v.speed_bounds for v in case.solve.vehicles if v.id == spec.id)
+    start = float(known.speed[vehicle])
+    return _Default("flat", start, 1.0, lower, upper, "flat between solve.vehicles[].speed_bounds")
+
+
+def _direction_default(case, kind, spec, vehicle, known) -> _Default:
+    d = float(known.direction[vehicle])
+    return _Default(
+        "normal", d, math.radians(5.0), d - math.radians(30), d + math.radians(30), "assumed: 5 deg"
     )
 
 
-def _unknown(case, name, kind, vehicle, specs, known: Known, bounds, override) -> Unknown:
-    """The default bounds and prior of one unknown, with the case's override applied."""
-    field = f"solve.priors.{name}"
-    if kind == "speed":
-        lower, upper = bounds[specs[vehicle].id]
-        start = float(known.speed[vehicle])
-        default = ("flat", start, 1.0, lower, upper, "flat between solve.vehicles[].speed_bounds")
-    elif kind == "direction":
-        d = float(known.direction[vehicle])
-        default = (
-            "normal",
-            d,
-            math.radians(5.0),
-            d - math.radians(30),
-            d + math.radians(30),
-            "assumed: 5 deg",
-        )
-    elif kind in ("restitution", "impulse_ratio_fraction", "impulse_ratio", "impact_offset"):
-        p = impact_parameter_prior(kind)
-        default = ("normal", p.mean, p.sd, p.lower, p.upper, f"priors/impact.csv: {p.source}")
-    elif kind == "wheel_drag":
-        p = impact_parameter_prior("wheel_drag")
+def _impact_parameter_default(case, kind, spec, vehicle, known) -> _Default:
+    p = impact_parameter_prior(kind)
+    lower = p.lower
+    if kind == "wheel_drag":
         lowest = -float(jnp.min(jnp.where(known.not_locked[vehicle] > 0, known.wheels.drag[vehicle], 1.0)))
         lower = max(p.lower, lowest)
-        default = ("normal", p.mean, p.sd, lower, p.upper, f"priors/impact.csv: {p.source}")
-    elif kind == "friction":
-        surface = case.solve.surface
-        if surface is not None:
-            try:
-                p = friction_prior(surface)
-            except ValueError as err:
-                raise ValueError(f"solve.surface = {surface!r}: {err}") from None
-            default = (
-                "normal",
-                p.mean,
-                p.sd,
-                p.lower,
-                p.upper,
-                f"priors/friction.csv ({surface}): {p.source}",
-            )
-        else:
-            mu = case.scene.friction
-            default = (
-                "normal",
-                mu,
-                0.07,
-                0.3 * mu,
-                min(2.0, 1.7 * mu),
-                "scene.friction with sd 0.07 (assumed)",
-            )
-    elif kind == "mass":
-        m = float(known.mass[vehicle])
-        default = (
-            "normal",
-            m,
-            0.05 * m,
-            0.6 * m,
-            1.6 * m,
-            "case mass with sd 5 % (occupants, cargo; assumed)",
-        )
-    elif kind == "yaw_inertia":
-        spec = specs[vehicle]
-        stiffness_class = spec.crush.stiffness_class if spec.crush is not None else None
-        vehicle_class = f"crash3:{stiffness_class}" if isinstance(stiffness_class, int) else stiffness_class
-        try:
-            prior, source = yaw_inertia_prior(spec.mass_kg * STANDARD_GRAVITY, vehicle_class)
-        except ValueError:
-            prior, source = yaw_inertia_prior(spec.mass_kg * STANDARD_GRAVITY)
-        m = prior.median
-        default = ("lognormal", m, prior.sigma_log, 0.4 * m, 2.5 * m, f"priors/yaw_inertia.csv: {source}")
-    elif kind == "stiffness":
-        spec = specs[vehicle]
-        sigma = 0.228
-        if spec.crush.stiffness_class is not None:
-            from invrecon.priors import crush_stiffness_prior
+    return _Default("normal", p.mean, p.sd, lower, p.upper, f"priors/impact.csv: {p.source}")
 
-            sigma = crush_stiffness_prior(spec.crush.stiffness_class, spec.crush.side).scale.sigma_log
-        default = ("lognormal", 1.0, sigma, 0.3, 3.0, "priors/crush_stiffness.csv: common scale of A, B, G")
-    else:  # pragma: no cover - parse_unknown_name admits only the kinds above
-        raise ValueError(f"{name}: unknown kind {kind}")
+
+def _friction_default(case, kind, spec, vehicle, known) -> _Default:
+    surface = case.solve.surface
+    if surface is None:
+        mu = case.scene.friction
+        return _Default(
+            "normal", mu, 0.07, 0.3 * mu, min(2.0, 1.7 * mu), "scene.friction with sd 0.07 (assumed)"
+        )
+    try:
+        p = friction_prior(surface)
+    except ValueError as err:
+        raise ValueError(f"solve.surface = {surface!r}: {err}") from None
+    return _Default("normal", p.mean, p.sd, p.lower, p.upper, f"priors/friction.csv ({surface}): {p.source}")
+
+
+def _mass_default(case, kind, spec, vehicle, known) -> _Default:
+    m = float(known.mass[vehicle])
+    return _Default(
+        "normal", m, 0.05 * m, 0.6 * m, 1.6 * m, "case mass with sd 5 % (occupants, cargo; assumed)"
+    )
+
+
+def _yaw_inertia_default(case, kind, spec, vehicle, known) -> _Default:
+    stiffness_class = spec.crush.stiffness_class if spec.crush is not None else None
+    vehicle_class = f"crash3:{stiffness_class}" if isinstance(stiffness_class, int) else stiffness_class
+    try:
+        prior, source = yaw_inertia_prior(spec.mass_kg * STANDARD_GRAVITY, vehicle_class)
+    except ValueError:
+        prior, source = yaw_inertia_prior(spec.mass_kg * STANDARD_GRAVITY)
+    m = prior.median
+    return _Default("lognormal", m, prior.sigma_log, 0.4 * m, 2.5 * m, f"priors/yaw_inertia.csv: {source}")
+
+
+STIFFNESS_SIGMA_LOG = 0.228
+"""Spread of the common crush-stiffness scale for coefficients given in the case (as the CRASH3
+classes' in priors/crush_stiffness.csv)."""
+
+
+def _stiffness_default(case, kind, spec, vehicle, known) -> _Default:
+    sigma = STIFFNESS_SIGMA_LOG
+    if spec.crush.stiffness_class is not None:
+        sigma = crush_stiffness_prior(spec.crush.stiffness_class, spec.crush.side).scale.sigma_log
+    return _Default("lognormal", 1.0, sigma, 0.3, 3.0, "priors/crush_stiffness.csv: common scale of A, B, G")
+
+
+_DEFAULT_PRIORS = {
+    "speed": _speed_default,
+    "direction": _direction_default,
+    "restitution": _impact_parameter_default,
+    "impulse_ratio_fraction": _impact_parameter_default,
+    "impulse_ratio": _impact_parameter_default,
+    "impact_offset": _impact_parameter_default,
+    "wheel_drag": _impact_parameter_default,
+    "friction": _friction_default,
+    "mass": _mass_default,
+    "yaw_inertia": _yaw_inertia_default,
+    "stiffness": _stiffness_default,
+}
+"""The default prior of each kind of unknown (:data:`invrecon.case.solve.UNKNOWN_KINDS`)."""
+
+
+def _with_override(name: str, kind: str, vehicle: int, default: _Default, override) -> Unknown:
+    """The unknown with its default prior, or the case's ``[solve.priors]`` override of it."""
+    field = f"solve.priors.{name}"
     prior, centre, spread, lower, upper, source = default
-    start = centre if kind != "speed" else default[1]
     if override is not None:
-        q = lambda value, part: _quantity(value, kind, f"{field}.{part}")  # noqa: E731
+
+        def q(value, part):
+            return _quantity(value, kind, f"{field}.{part}")
+
         if override.mean is not None:
             prior, centre, spread = "normal", q(override.mean, "mean"), q(override.sd, "sd")
         elif override.median is not None:
@@ -634,13 +683,12 @@ def _unknown(case, name, kind, vehicle, specs, known: Known, bounds, override) -
         lower = q(override.lower, "lower") if override.lower is not None else lower
         upper = q(override.upper, "upper") if override.upper is not None else upper
         source = override.source
-        if prior != "flat":
-            start = centre
         if prior == "normal" and not spread > 0:
             raise ValueError(f"{field}.sd = {spread:g}: a standard deviation must be positive")
         if prior == "lognormal" and not centre > 0:
             raise ValueError(f"{field}.median = {centre:g}: a log-normal median must be positive")
     if not lower < upper:
         raise ValueError(f"{field}: lower bound {lower:g} is not below the upper bound {upper:g}")
+    start = centre if prior != "flat" else default.centre
     start = min(max(start, lower), upper)
     return Unknown(name, kind, vehicle, start, lower, upper, prior, centre, spread, source)

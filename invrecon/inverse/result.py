@@ -31,6 +31,7 @@ from invrecon.inverse.problem import (
     residuals_from_prediction,
 )
 from invrecon.inverse.solvers import LeastSquaresResult, objective_batch, solve_starts
+from invrecon.models.geometry import unrotate
 from invrecon.models.impact import clock_direction
 
 Z95 = 1.959963984540054
@@ -431,8 +432,7 @@ def _crash3_result(problem: Problem, estimate: Crash3Estimate) -> Result:
         direction = float(problem.known.direction[i])
         impact_velocity = estimate.impact_speed[i] * np.array([math.cos(direction), math.sin(direction)])
         change = estimate.separation_velocity[i] - impact_velocity
-        c, s = math.cos(heading), math.sin(heading)
-        longitudinal, lateral = change[0] * c + change[1] * s, -change[0] * s + change[1] * c
+        longitudinal, lateral = (float(x) for x in unrotate(heading, change))
         pdof = math.atan2(-lateral, -longitudinal)
         spec = problem.case.vehicle(vid)
         ees = None

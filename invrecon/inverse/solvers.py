@@ -5,12 +5,12 @@ It minimises the negative log posterior ``0.5 * sum(r(theta)^2)`` of
 forward mode: the Jacobian of the residual vector is one ``jvp`` per unknown, batched with ``vmap``
 (the trajectory's ``while_loop`` is forward-mode differentiable; the unknowns and residuals are few).
 
-:func:`least_squares` is a pure function of (evidence, start): a few Adam steps (optax) on the scaled
-unknowns, then a projected Levenberg-Marquardt loop (``lax.while_loop``) with Nielsen's damping update.
-It can be ``vmap``ped over starting points (multi-start) and over evidence sets (Monte Carlo, the
-coverage test) and runs unchanged on a GPU. :func:`invrecon.inverse.casadi_solver.solve_casadi` hands
-the same objective and its exact gradient to IPOPT through a ``casadi.Callback`` (limited-memory
-Hessian); the physics exists once.
+:func:`least_squares` is a pure function of (evidence, start): :data:`ADAM_STEPS` Adam step (optax) on
+the scaled unknowns, then a projected Levenberg-Marquardt loop (``lax.while_loop``) with Nielsen's
+damping update. It can be ``vmap``ped over starting points (multi-start) and over evidence sets
+(Monte Carlo, the coverage test) and runs unchanged on a GPU.
+:func:`invrecon.inverse.casadi_solver.solve_casadi` hands the same objective and its exact gradient to
+IPOPT through a ``casadi.Callback`` (with the Gauss-Newton Hessian ``J^T J``); the physics exists once.
 
 References
 ----------
@@ -153,34 +153,9 @@ def least_squares(
     def fun(z):
         return residuals(structure, known, evidence, z * scale)
 
-    def projected_gradient(z, g):
-        return jnp.where(((z <= lo) & (g > 0)) | ((z >= hi) & (g < 0)), 0.0, g)
-
-    def lm_step(z, r, J, damping):
-        g = J.T @ r
-        A = J.T @ J
-        diagonal = jnp.maximum(jnp.diag(A), 1e-12 * jnp.max(jnp.diag(A)) + 1e-30)
-        step = jnp.clip(z + jnp.linalg.solve(A + damping * jnp.diag(diagonal), -g), lo, hi) - z
-        return z + step, -(g @ step + 0.5 * step @ A @ step)
-
-    class _State(NamedTuple):
-        z: Array
-        r: Array
-        J: Array
-        cost: Array
-        trial: Array
-        predicted: Array
-        opt_state: optax.OptState
-        damping: Array
-        nu: Array
-        passes: Array
-        jacobians: Array
-        done: Array
-        converged: Array
-
     z0 = jnp.clip(start / scale, lo, hi)
     n_r = jax.eval_shape(fun, z0).shape[0]
-    state = _State(
+    state = _LMState(
         z=z0,
         r=jnp.zeros(n_r),
         J=jnp.zeros((n_r, z0.shape[0])),
@@ -197,10 +172,10 @@ def least_squares(
     )
     limit = 1 + adam_steps + max_iterations
 
-    def cond(s: _State):
+    def cond(s: _LMState):
         return ~s.done & (s.passes < limit)
 
-    def body(s: _State):
+    def body(s: _LMState):
         # One residual evaluation per pass: the start, then the Adam steps (optax; keep the best
         # point), then Levenberg-Marquardt trials (accepted by the gain ratio). The Jacobian only
         # where the point is accepted.
@@ -211,32 +186,24 @@ def least_squares(
         lm_accept = jnp.isfinite(c_t) & (c_t < s.cost) & (rho > 0)
         accept = jnp.where(in_lm, lm_accept, c_t < s.cost)
         J = jax.lax.cond(accept, lambda: residuals_and_jacobian(fun, s.trial)[1], lambda: s.J)
-        pick = lambda new, old: jnp.where(accept, new, old)  # noqa: E731
-        z, r, cost = pick(s.trial, s.z), pick(r_t, s.r), pick(c_t, s.cost)
-        damping = jnp.where(
-            in_lm,
-            jnp.where(
-                lm_accept, s.damping * jnp.maximum(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3), s.damping * s.nu
-            ),
-            s.damping,
-        )
-        nu = jnp.where(in_lm & ~lm_accept, 2.0 * s.nu, 2.0)
+        z, r, cost = (jnp.where(accept, new, old) for new, old in ((s.trial, s.z), (r_t, s.r), (c_t, s.cost)))
+        damping, nu = _nielsen_damping(s.damping, s.nu, rho, in_lm, lm_accept)
 
         gradient = J.T @ r
         updates, opt_state = optimiser.update(gradient, s.opt_state, z)
         adam_next = jnp.clip(optax.apply_updates(z, updates), lo, hi)
-        lm_next, predicted = lm_step(z, r, J, damping)
+        lm_next, predicted = _marquardt_step(z, r, J, damping, lo, hi)
         next_is_adam = s.passes + 1 <= adam_steps
         trial = jnp.where(next_is_adam, adam_next, lm_next)
 
-        free_gradient = projected_gradient(z, gradient)
+        free_gradient = jnp.where(((z <= lo) & (gradient > 0)) | ((z >= hi) & (gradient < 0)), 0.0, gradient)
         flat = jnp.max(jnp.abs(free_gradient)) <= GRADIENT_TOLERANCE * (1.0 + cost)
         near = in_lm & (_distance_to_minimum(free_gradient, J) <= EDM_TOLERANCE)
         small_cost = in_lm & lm_accept & (s.cost - c_t <= COST_TOLERANCE * s.cost + 1e-12)
         small_step = jnp.max(jnp.abs(trial - z)) <= STEP_TOLERANCE * (1.0 + jnp.max(jnp.abs(z)))
         converged = ~next_is_adam & (flat | small_cost | small_step | near)
         stuck = damping > 1e12
-        return _State(
+        return _LMState(
             z,
             r,
             J,
@@ -263,6 +230,43 @@ def least_squares(
         converged=state.converged,
         residual_evaluations=state.passes - state.jacobians,
     )
+
+
+class _LMState(NamedTuple):
+    """The loop state of :func:`least_squares` (scaled unknowns z)."""
+
+    z: Array
+    r: Array
+    J: Array
+    cost: Array
+    trial: Array
+    predicted: Array
+    opt_state: optax.OptState
+    damping: Array
+    nu: Array
+    passes: Array
+    jacobians: Array
+    done: Array
+    converged: Array
+
+
+def _marquardt_step(z, r, J, damping, lo, hi):
+    """The projected Levenberg-Marquardt trial point and the reduction of the cost it predicts:
+    (J^T J + lambda diag(J^T J)) delta = -J^T r, z + delta clipped to [lo, hi]."""
+    g = J.T @ r
+    A = J.T @ J
+    diagonal = jnp.maximum(jnp.diag(A), 1e-12 * jnp.max(jnp.diag(A)) + 1e-30)
+    step = jnp.clip(z + jnp.linalg.solve(A + damping * jnp.diag(diagonal), -g), lo, hi) - z
+    return z + step, -(g @ step + 0.5 * step @ A @ step)
+
+
+def _nielsen_damping(damping, nu, rho, in_lm, accepted):
+    """Nielsen's update: lambda *= max(1/3, 1 - (2 rho - 1)^3) on an accepted step, else lambda *= nu
+    and nu doubles; unchanged during the Adam steps."""
+    updated = jnp.where(
+        accepted, damping * jnp.maximum(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3), damping * nu
+    )
+    return jnp.where(in_lm, updated, damping), jnp.where(in_lm & ~accepted, 2.0 * nu, 2.0)
 
 
 @partial(jax.jit, static_argnames=("structure", "max_iterations", "adam_steps"))

@@ -36,7 +36,7 @@ from invrecon.models.trajectory import (
     Scene,
     Settings,
     rest_state,
-    rest_state_fast,
+    rest_state_forward,
     separation_state,
 )
 
@@ -60,7 +60,7 @@ __all__ = [
     "fiala_force",
     "planar_impact",
     "rest_state",
-    "rest_state_fast",
+    "rest_state_forward",
     "separation_state",
     "spin2_separation",
     "uniform_crush_energy",

@@ -33,40 +33,18 @@ effective mass m_e and the approach velocity p).
 
 from __future__ import annotations
 
-import math
-from collections.abc import Sequence
-
 import jax.numpy as jnp
 
-from invrecon.units import DEGREE
-
-PROFILE_POINT_COUNTS = (2, 4, 6)
-"""CRASH3 crush profiles have 2, 4 or 6 equally spaced depths."""
-
-CRASH3_ECF_LIMIT = 45.0 * DEGREE
-"""CRASH3 limits the angle of its energy correction factor to +-45 deg [rad] (seed 001, eq. 34)."""
-
-REVISED_ECF_LIMIT = 60.0 * DEGREE
-"""The revised energy correction factor is limited to +-60 deg [rad] (seed 001, 'Updates')."""
-
-REVISED_ECF_FRICTION = 0.55
-"""Default tangential friction mu_v [-] of the revised factor. Seed 001 limits the revised factor to
-60 deg "so that the maximum value of ECF is limited to approximately 1.95";
-1 + mu tan(60 deg) = 1.95 gives mu = 0.548."""
-
-ECF_FORMS = ("crash3", "revised")
-"""The two energy correction factors: CRASH3's (1 + tan^2 a) and the revised (1 + mu tan a)."""
-
-SIDES = ("front", "rear", "left", "right")
-"""The damaged face of a vehicle."""
-
-FACE_NORMAL_DIRECTION = {
-    "front": 0.0,
-    "right": 90.0 * DEGREE,
-    "rear": 180.0 * DEGREE,
-    "left": -90.0 * DEGREE,
-}
-"""Direction of each face's outward normal, clockwise from forward [rad]."""
+from invrecon.models.geometry import safe_sqrt
+from invrecon.units import CENTIMETRE
+from invrecon.validation import (
+    CRASH3_ECF_LIMIT,
+    ECF_FORMS,
+    FACE_NORMAL_DIRECTION,
+    REVISED_ECF_FRICTION,
+    REVISED_ECF_LIMIT,
+    SIDES,
+)
 
 _TINY = 1e-30
 
@@ -293,10 +271,6 @@ def campbell_from_coefficients(
     return b0, b1
 
 
-CENTIMETRE = 0.01
-"""One centimetre [m]; Prasad's d1 is per centimetre."""
-
-
 def coefficients_from_prasad(
     d0: jnp.ndarray, d1: jnp.ndarray
 ) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
@@ -356,7 +330,8 @@ def energy_correction_factor(
     eq. (1) of that section), with :math:`|\alpha|` limited to 60 deg (about 1.95 at mu_v = 0.55).
 
     Inside JAX the angle is clipped to the limit, as CRASH3 does; the case loader and the command
-    line refuse an angle beyond the limit with :func:`validate_correction_angle`.
+    line refuse an angle beyond the limit with
+    :func:`invrecon.validation.validate_correction_angle`.
 
     Parameters
     ----------
@@ -400,12 +375,6 @@ def crush_direction_angle(pdof: jnp.ndarray, side: str) -> jnp.ndarray:
 # --------------------------------------------------------------------------------------------
 
 
-def _safe_sqrt(x: jnp.ndarray) -> jnp.ndarray:
-    """sqrt with a finite gradient at zero and zero for negative rounding noise."""
-    positive = x > _TINY
-    return jnp.where(positive, jnp.sqrt(jnp.where(positive, x, 1.0)), 0.0)
-
-
 def energy_equivalent_speed(energy: jnp.ndarray, mass: jnp.ndarray) -> jnp.ndarray:
     r"""Energy-equivalent (barrier-equivalent) speed (seed 001, eq. 7).
 
@@ -423,7 +392,7 @@ def energy_equivalent_speed(energy: jnp.ndarray, mass: jnp.ndarray) -> jnp.ndarr
     array
         The speed of a full-width rigid-barrier impact that absorbs the same energy [m/s].
     """
-    return _safe_sqrt(2.0 * energy / mass)
+    return safe_sqrt(2.0 * energy / mass)
 
 
 def effective_mass_factor(yaw_radius_of_gyration: jnp.ndarray, moment_arm: jnp.ndarray):
@@ -548,8 +517,8 @@ def damage_delta_v(
     dv1, dv2 : array
         Speed changes of the centres of mass up to the common velocity [m/s].
     """
-    dv1 = _safe_sqrt(2.0 * gamma1 * total_energy / (mass1 * (1.0 + gamma1 * mass1 / (gamma2 * mass2))))
-    dv2 = _safe_sqrt(2.0 * gamma2 * total_energy / (mass2 * (1.0 + gamma2 * mass2 / (gamma1 * mass1))))
+    dv1 = safe_sqrt(2.0 * gamma1 * total_energy / (mass1 * (1.0 + gamma1 * mass1 / (gamma2 * mass2))))
+    dv2 = safe_sqrt(2.0 * gamma2 * total_energy / (mass2 * (1.0 + gamma2 * mass2 / (gamma1 * mass1))))
     return dv1, dv2
 
 
@@ -622,7 +591,7 @@ def barrier_delta_v(
     array
         [m/s]
     """
-    return (1.0 + restitution) * _safe_sqrt(2.0 * gamma * energy / mass)
+    return (1.0 + restitution) * safe_sqrt(2.0 * gamma * energy / mass)
 
 
 def pole_impact_speed(max_crush: jnp.ndarray, mass: jnp.ndarray, stiffness: jnp.ndarray):
@@ -678,74 +647,3 @@ def pole_time_to_max_crush(mass: jnp.ndarray, stiffness: jnp.ndarray) -> jnp.nda
     1800 lb and 18,000 lb/ft.
     """
     return 0.5 * jnp.pi * jnp.sqrt(mass / stiffness)
-
-
-# --------------------------------------------------------------------------------------------
-# Validation at the edges (plain Python, raises before JAX runs)
-# --------------------------------------------------------------------------------------------
-
-
-def validate_crush_profile(depths: Sequence[float], width: float, field: str = "crush") -> None:
-    """Check a crush profile before it reaches the model.
-
-    Parameters
-    ----------
-    depths
-        Crush depths [m].
-    width
-        Damage width [m].
-    field
-        Dotted name of the field for the message, such as ``"vehicles[1].crush"``.
-
-    Raises
-    ------
-    ValueError
-        Naming the field, the value and the rule: a count other than 2, 4 or 6, a negative or
-        non-finite depth, a width that is not positive and finite.
-    """
-    values = list(depths)
-    if len(values) not in PROFILE_POINT_COUNTS:
-        raise ValueError(
-            f"{field}.depths: {len(values)} values given; CRASH3 profiles have 2, 4 or 6 equally "
-            "spaced depths."
-        )
-    for i, value in enumerate(values):
-        if not math.isfinite(value):
-            raise ValueError(f"{field}.depths[{i}] = {value} is not a finite number.")
-        if value < 0:
-            raise ValueError(
-                f"{field}.depths[{i}] = {value} m is negative; residual crush is measured inward "
-                "from the undeformed face and cannot be below 0."
-            )
-    if not math.isfinite(width) or width <= 0:
-        raise ValueError(f"{field}.width = {width} m must be positive and finite: it is the damage width L.")
-
-
-def validate_correction_angle(angle: float, form: str = "crash3", field: str = "crush") -> None:
-    """Refuse an angle beyond the chosen energy correction factor's limit.
-
-    Parameters
-    ----------
-    angle
-        Angle between the principal force and the face normal [rad].
-    form
-        ``"crash3"`` (limit 45 deg) or ``"revised"`` (limit 60 deg).
-    field
-        Dotted name of the field for the message, such as ``"vehicles[0].crush.pdof"``.
-
-    Raises
-    ------
-    ValueError
-        When the form is unknown, the angle is not finite, or ``|angle|`` exceeds the limit.
-    """
-    if form not in ECF_FORMS:
-        raise ValueError(f"{field}: energy correction {form!r} is not one of {', '.join(ECF_FORMS)}.")
-    limit = CRASH3_ECF_LIMIT if form == "crash3" else REVISED_ECF_LIMIT
-    if not math.isfinite(angle):
-        raise ValueError(f"{field} = {angle} is not a finite angle.")
-    if abs(angle) > limit + 1e-12:
-        raise ValueError(
-            f"{field}: the principal force is {math.degrees(angle):.1f} deg from the normal of the "
-            f"damaged face; the {form} energy correction factor is limited to +-"
-            f"{math.degrees(limit):.0f} deg."
-        )

@@ -30,49 +30,15 @@ from collections.abc import Sequence
 import jax.numpy as jnp
 from jax import Array
 
+from invrecon.models.geometry import TINY, cross, rotate, safe_divide, safe_norm, unrotate
 from invrecon.units import STANDARD_GRAVITY
+from invrecon.validation import validate_impact_centre, validate_restitution
 from invrecon.vehicle import pytree
 
 MAX_CONDITION_NUMBER = 10.0
 """Largest 2-norm condition number of the approach-direction matrix [u1 u2] that the CRASH linear
 momentum solution accepts: 10 means approach directions at least 11.4 deg from parallel, and that a
 1 % error in the separation momentum changes the impact momenta by at most 10 %."""
-
-OUTLINE_TOLERANCE = 1.0
-"""How far [m] an impact centre may lie outside a vehicle's undeformed outline (crush moves it in,
-but not further than the vehicle's own extent)."""
-
-_TINY = 1e-12
-
-
-def _safe_divide(numerator, denominator):
-    """numerator / denominator, with a denominator that is exactly zero replaced by a tiny one."""
-    denominator = jnp.where(jnp.abs(denominator) > _TINY, denominator, _TINY)
-    return numerator / denominator
-
-
-def _safe_norm(vector):
-    """Euclidean norm over the last axis, with a finite gradient at zero."""
-    squared = jnp.sum(vector**2, axis=-1)
-    positive = squared > _TINY**2
-    return jnp.where(positive, jnp.sqrt(jnp.where(positive, squared, 1.0)), 0.0)
-
-
-def _cross(a, b):
-    """z component of the planar cross product a x b (positive clockwise seen from above in SAE)."""
-    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-
-
-def _rotate(angle, vector):
-    """Rotate ``vector`` by ``angle`` [rad] clockwise seen from above: vehicle frame to global."""
-    c, s = jnp.cos(angle), jnp.sin(angle)
-    return jnp.stack([c * vector[..., 0] - s * vector[..., 1], s * vector[..., 0] + c * vector[..., 1]], -1)
-
-
-def _unrotate(angle, vector):
-    """Inverse of :func:`_rotate`: global components into the frame turned by ``angle``."""
-    return _rotate(-angle, vector)
-
 
 # --------------------------------------------------------------------------------------------------
 # Collinear impact (seed 001)
@@ -225,14 +191,14 @@ def crash_linear_momentum(
     two equations in the impact speeds V1, V2, solved by Cramer's rule:
     ``V1 = (P x u2) / (m1 u1 x u2)``, ``V2 = (u1 x P) / (m2 u1 x u2)``, ``P`` the total momentum.
     The determinant ``u1 x u2 = sin(phi)`` vanishes for parallel approach directions; check
-    ``condition_number`` (or call :func:`validate_approach_directions` first).
+    ``condition_number``.
     """
     u1 = jnp.stack([jnp.cos(approach_angle1), jnp.sin(approach_angle1)])
     u2 = jnp.stack([jnp.cos(approach_angle2), jnp.sin(approach_angle2)])
     momentum = mass1 * jnp.asarray(separation_velocity1) + mass2 * jnp.asarray(separation_velocity2)
-    determinant = _cross(u1, u2)
-    speed1 = _safe_divide(_cross(momentum, u2), mass1 * determinant)
-    speed2 = _safe_divide(_cross(u1, momentum), mass2 * determinant)
+    determinant = cross(u1, u2)
+    speed1 = safe_divide(cross(momentum, u2), mass1 * determinant)
+    speed2 = safe_divide(cross(u1, momentum), mass2 * determinant)
     impact_velocity = jnp.stack([speed1 * u1, speed2 * u2])
     separation = jnp.stack([jnp.asarray(separation_velocity1), jnp.asarray(separation_velocity2)])
     return LinearMomentumSolution(
@@ -241,28 +207,6 @@ def crash_linear_momentum(
         delta_v=separation - impact_velocity,
         condition_number=approach_condition_number(approach_angle1, approach_angle2),
     )
-
-
-def validate_approach_directions(
-    approach_angle1: float, approach_angle2: float, field: str = "impact.vehicles"
-) -> float:
-    """Raise ValueError when the CRASH linear momentum solution is ill-conditioned.
-
-    Returns the condition number when it is at most :data:`MAX_CONDITION_NUMBER`.
-    """
-    condition = float(approach_condition_number(approach_angle1, approach_angle2))
-    if not condition <= MAX_CONDITION_NUMBER:
-        angle = math.degrees(
-            math.acos(min(1.0, abs(math.cos(float(approach_angle1) - float(approach_angle2)))))
-        )
-        raise ValueError(
-            f"{field}: approach directions {math.degrees(float(approach_angle1)):.1f} deg and "
-            f"{math.degrees(float(approach_angle2)):.1f} deg are {angle:.1f} deg from parallel "
-            f"(condition number {condition:.3g} > {MAX_CONDITION_NUMBER:g}): linear momentum "
-            "cannot split the momentum between the vehicles; add the angular momentum equations "
-            "or other evidence"
-        )
-    return condition
 
 
 def angular_momentum_residuals(
@@ -302,7 +246,7 @@ def angular_momentum_residuals(
     angular_change = jnp.asarray(yaw_inertia) * (
         jnp.asarray(separation_yaw_rate) - jnp.asarray(impact_yaw_rate)
     )
-    return angular_change - _cross(jnp.asarray(impact_centre), linear_change)
+    return angular_change - cross(jnp.asarray(impact_centre), linear_change)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -386,7 +330,7 @@ def _impact_geometry(vehicle1: ImpactVehicle, vehicle2: ImpactVehicle, crush_pla
     contact_velocity = []
     inverse = jnp.zeros((2, 2))
     for vehicle in (vehicle1, vehicle2):
-        r = _rotate(vehicle.heading, jnp.asarray(vehicle.impact_centre))
+        r = rotate(vehicle.heading, jnp.asarray(vehicle.impact_centre))
         arms.append(r)
         contact_velocity.append(jnp.asarray(vehicle.velocity) + vehicle.yaw_rate * jnp.stack([-r[1], r[0]]))
         rn, rt = jnp.dot(r, normal), jnp.dot(r, tangent)
@@ -424,9 +368,14 @@ def critical_impulse_ratio(vehicle1: ImpactVehicle, vehicle2: ImpactVehicle, cru
     with ``A = m_bar W_nn``, ``B = -m_bar W_nt``, ``D = m_bar W_tt`` as in the worksheet of
     SAE 2020-01-0639, Appendix A (``m_bar = m1 m2 / (m1 + m2)``).
     """
-    _, _, _, (vn, vt), W = _impact_geometry(vehicle1, vehicle2, crush_plane_angle)
-    one_e = 1.0 + restitution
-    return _safe_divide(vt * W[0, 0] - one_e * vn * W[0, 1], one_e * vn * W[1, 1] - vt * W[0, 1])
+    _, _, _, approach, W = _impact_geometry(vehicle1, vehicle2, crush_plane_angle)
+    return _critical_ratio(approach, W, 1.0 + restitution)
+
+
+def _critical_ratio(approach, W, one_e):
+    """mu0 from the approach velocity (v_n, v_t), the matrix W and 1 + e (see above)."""
+    vn, vt = approach
+    return safe_divide(vt * W[0, 0] - one_e * vn * W[0, 1], one_e * vn * W[1, 1] - vt * W[0, 1])
 
 
 def principal_direction_of_force(delta_v_components):
@@ -437,7 +386,7 @@ def principal_direction_of_force(delta_v_components):
     """
     longitudinal = delta_v_components[..., 0]
     lateral = delta_v_components[..., 1]
-    nonzero = longitudinal**2 + lateral**2 > _TINY**2
+    nonzero = longitudinal**2 + lateral**2 > TINY**2
     return jnp.arctan2(jnp.where(nonzero, -lateral, 0.0), jnp.where(nonzero, -longitudinal, 1.0))
 
 
@@ -518,11 +467,10 @@ def planar_impact(
     if (impulse_ratio is None) == (impulse_ratio_fraction is None):
         raise TypeError("give exactly one of impulse_ratio and impulse_ratio_fraction")
     arms, normal, tangent, approach, W = _impact_geometry(vehicle1, vehicle2, crush_plane_angle)
-    vn, vt = approach
     one_e = 1.0 + restitution
-    mu0 = _safe_divide(vt * W[0, 0] - one_e * vn * W[0, 1], one_e * vn * W[1, 1] - vt * W[0, 1])
+    mu0 = _critical_ratio(approach, W, one_e)
     mu = mu0 * impulse_ratio_fraction if impulse_ratio is None else jnp.asarray(impulse_ratio)
-    pn = _safe_divide(-one_e * vn, W[0, 0] + mu * W[0, 1])
+    pn = safe_divide(-one_e * approach[0], W[0, 0] + mu * W[0, 1])
     impulse = jnp.stack([pn, mu * pn])
     impulse_global = impulse[0] * normal + impulse[1] * tangent
     separation = approach + W @ impulse
@@ -534,12 +482,12 @@ def planar_impact(
     )
     post_yaw_rate = jnp.stack(
         [
-            v.yaw_rate + s * _cross(r, impulse_global) / v.yaw_inertia
+            v.yaw_rate + s * cross(r, impulse_global) / v.yaw_inertia
             for v, s, r in zip(vehicles, signs, arms, strict=True)
         ]
     )
     delta_global = jnp.stack([s * impulse_global / v.mass for v, s in zip(vehicles, signs, strict=True)])
-    delta_local = jnp.stack([_unrotate(v.heading, d) for v, d in zip(vehicles, delta_global, strict=True)])
+    delta_local = jnp.stack([unrotate(v.heading, d) for v, d in zip(vehicles, delta_global, strict=True)])
     pdof = principal_direction_of_force(delta_local)
 
     mass = jnp.stack([jnp.asarray(v.mass, dtype=float) for v in vehicles])
@@ -559,7 +507,7 @@ def planar_impact(
         critical_impulse_ratio=mu0,
         post_velocity=post_velocity,
         post_yaw_rate=post_yaw_rate,
-        delta_v=_safe_norm(delta_global),
+        delta_v=safe_norm(delta_global),
         delta_v_components=delta_local,
         pdof=pdof,
         clock=clock_direction(pdof),
@@ -571,18 +519,6 @@ def planar_impact(
         energy_loss_tangential=loss_tangential,
         physical=physical,
     )
-
-
-def outline_excess(impact_centre, length, width, cg_to_front) -> float:
-    """How far [m] a point (vehicle frame, relative to the CG) lies outside the vehicle's rectangle.
-
-    The outline runs from ``cg_to_front`` ahead of the CG to ``length - cg_to_front`` behind it and
-    ``width / 2`` to each side; 0 for a point on or inside it.
-    """
-    x, y = float(impact_centre[0]), float(impact_centre[1])
-    dx = max(x - cg_to_front, -(length - cg_to_front) - x, 0.0)
-    dy = max(abs(y) - width / 2.0, 0.0)
-    return math.hypot(dx, dy)
 
 
 def validate_planar_impact(
@@ -616,24 +552,16 @@ def validate_planar_impact(
         values += [*jnp.ravel(jnp.asarray(vehicle.velocity)), vehicle.yaw_rate]
         if not all(math.isfinite(float(x)) for x in values):
             raise ValueError(f"{field}: impact centre, heading, velocity and yaw rate must be finite")
-    e = float(restitution)
-    if not 0.0 <= e <= 1.0:
-        raise ValueError(
-            f"{prefix}.restitution = {e:g} is outside [0, 1]: above 1 the collision would create "
-            "kinetic energy, below 0 the vehicles would pass through each other"
-        )
+    try:
+        validate_restitution(float(restitution))
+    except ValueError as err:
+        raise ValueError(f"{prefix}.restitution = {float(restitution):g} {err}") from None
     for vehicle, outline, field in zip((vehicle1, vehicle2), outlines, fields, strict=True):
-        if outline is None:
-            continue
-        length, width, cg_to_front = outline
-        excess = outline_excess(vehicle.impact_centre, length, width, cg_to_front)
-        if excess > OUTLINE_TOLERANCE:
-            x, y = (float(c) for c in vehicle.impact_centre)
-            raise ValueError(
-                f"{field}.impact_centre = ({x:.3f}, {y:.3f}) m lies {excess:.2f} m outside the "
-                f"vehicle's outline (length {length:.3f} m, width {width:.3f} m, cg_to_front "
-                f"{cg_to_front:.3f} m); at most {OUTLINE_TOLERANCE:g} m is allowed"
-            )
+        if outline is not None:
+            try:
+                validate_impact_centre(vehicle.impact_centre, *outline)
+            except ValueError as err:
+                raise ValueError(f"{field}.{err}") from None
     _, _, _, approach, _ = _impact_geometry(vehicle1, vehicle2, crush_plane_angle)
     vn = float(approach[0])
     if not vn < 0.0:

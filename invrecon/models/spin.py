@@ -12,6 +12,7 @@ from typing import NamedTuple
 import jax.numpy as jnp
 from jax import Array
 
+from invrecon.models.geometry import safe_sqrt
 from invrecon.units import STANDARD_GRAVITY
 
 SMALL_ROTATION = 0.02
@@ -38,12 +39,6 @@ class Spin2Separation(NamedTuple):
     yaw_rate: Array
     speed: Array
     path_ratio_branch: Array
-
-
-def _safe_sqrt(value: Array) -> Array:
-    """sqrt of max(value, 0), with a finite gradient at 0."""
-    positive = value > 0.0
-    return jnp.where(positive, jnp.sqrt(jnp.where(positive, value, 1.0)), 0.0)
 
 
 def spin2_separation(
@@ -114,11 +109,11 @@ def spin2_separation(
     short = path_ratio < PATH_RATIO_LIMIT
     phi_psi = jnp.where(short, 0.78 * path_ratio - 0.16 * path_ratio**2, 0.80)
     phi_v = jnp.where(short, 1.0 - 0.10 * path_ratio - 0.28 * path_ratio**2, 0.20)
-    yaw_marquard = _safe_sqrt(phi_psi * wheelbase * mu_g / k2 * jnp.abs(rotation)) * jnp.sign(rotation)
-    speed_marquard = _safe_sqrt(2.0 * phi_v * theta * mu_g * distance)
+    yaw_marquard = safe_sqrt(phi_psi * wheelbase * mu_g / k2 * jnp.abs(rotation)) * jnp.sign(rotation)
+    speed_marquard = safe_sqrt(2.0 * phi_v * theta * mu_g * distance)
 
     resistance = k2 * (1.0 - theta) * jnp.abs(rotation) / wheelbase + distance / 1.7
-    q = _safe_sqrt(mu_g / jnp.where(resistance > 0.0, resistance, 1.0))
+    q = safe_sqrt(mu_g / jnp.where(resistance > 0.0, resistance, 1.0))
     yaw_general = rotation * q
     speed_general = distance * q
 

@@ -8,7 +8,7 @@ aerodynamic drag and steer are included. Integration is fixed-step fourth-order 
 
 Two loops share one step: :func:`rest_state` runs a scan over chunks of steps whose remaining chunks
 are skipped once the vehicle has stopped, so that it is reverse-mode differentiable (``jax.grad``);
-:func:`rest_state_fast` runs a ``while_loop`` (forward-mode only) for batches under ``vmap``.
+:func:`rest_state_forward` runs a ``while_loop`` (forward-mode only) for batches under ``vmap``.
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
+from invrecon.models.geometry import rotate, unrotate
 from invrecon.models.tires import forces_at_load, slip_state
 from invrecon.units import MPH, STANDARD_GRAVITY
 from invrecon.vehicle import Vehicle, WheelConditions, pytree
@@ -89,14 +90,19 @@ class PlanarState:
         return cls(*(values[..., i] for i in range(6)))
 
     @property
+    def local_velocity(self) -> Array:
+        """(forward, lateral) velocity in the vehicle frame [m/s], last axis."""
+        return unrotate(self.heading, jnp.stack([self.velocity_x, self.velocity_y], axis=-1))
+
+    @property
     def forward_velocity(self) -> Array:
         """Velocity along the vehicle's x axis [m/s]."""
-        return self.velocity_x * jnp.cos(self.heading) + self.velocity_y * jnp.sin(self.heading)
+        return self.local_velocity[..., 0]
 
     @property
     def lateral_velocity(self) -> Array:
         """Velocity along the vehicle's y axis (to its right) [m/s]."""
-        return -self.velocity_x * jnp.sin(self.heading) + self.velocity_y * jnp.cos(self.heading)
+        return self.local_velocity[..., 1]
 
 
 def separation_state(
@@ -111,15 +117,14 @@ def separation_state(
 
     V_X = u cos(psi) - v sin(psi), V_Y = u sin(psi) + v cos(psi) (SAE axes, psi clockwise).
     """
-    c, s = jnp.cos(heading), jnp.sin(heading)
-    as_float = lambda value: jnp.asarray(value, dtype=float)  # noqa: E731
+    velocity = rotate(heading, jnp.stack(jnp.broadcast_arrays(forward_velocity, lateral_velocity), axis=-1))
     return PlanarState(
-        x=as_float(x),
-        y=as_float(y),
-        heading=as_float(heading),
-        velocity_x=as_float(forward_velocity * c - lateral_velocity * s),
-        velocity_y=as_float(forward_velocity * s + lateral_velocity * c),
-        yaw_rate=as_float(yaw_rate),
+        x=jnp.asarray(x, dtype=float),
+        y=jnp.asarray(y, dtype=float),
+        heading=jnp.asarray(heading, dtype=float),
+        velocity_x=jnp.asarray(velocity[..., 0], dtype=float),
+        velocity_y=jnp.asarray(velocity[..., 1], dtype=float),
+        yaw_rate=jnp.asarray(yaw_rate, dtype=float),
     )
 
 
@@ -421,7 +426,7 @@ def rest_state(
     return _finish(carry, model, settings)
 
 
-def rest_state_fast(
+def rest_state_forward(
     vehicle: Vehicle,
     wheels: WheelConditions,
     scene: Scene,

@@ -10,22 +10,26 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from invrecon.case import Case
+from invrecon.case import Case, VehicleSpec
+from invrecon.models.geometry import rotate
+from invrecon.vehicle import body_corners
 
 OUTLINE_INTERVAL = 0.5
 """Seconds between the outlines drawn along a path."""
 
 
+def vehicle_corners(spec: VehicleSpec) -> np.ndarray:
+    """The body corners of a case vehicle, (4, 2), vehicle frame [m] (see :func:`body_corners`)."""
+    return np.asarray(body_corners(spec.length, spec.width, spec.cg_to_front))
+
+
 def body_outline(corners: np.ndarray, x: float, y: float, heading: float) -> np.ndarray:
     """Body corners (vehicle frame, (n, 2)) placed at CG (x, y) with ``heading`` [rad], closed."""
-    c, s = np.cos(heading), np.sin(heading)
-    points = np.column_stack(
-        [x + corners[:, 0] * c - corners[:, 1] * s, y + corners[:, 0] * s + corners[:, 1] * c]
-    )
+    points = np.asarray(rotate(heading, corners)) + np.array([x, y])
     return np.vstack([points, points[:1]])
 
 
-def _nose(corners: np.ndarray, x: float, y: float, heading: float) -> np.ndarray:
+def nose(corners: np.ndarray, x: float, y: float, heading: float) -> np.ndarray:
     """A line from the CG to the middle of the front, to show which way the vehicle faces."""
     front = 0.5 * (corners[0] + corners[1])
     return body_outline(np.array([[0.0, 0.0], front]), x, y, heading)[:2]
@@ -38,7 +42,7 @@ def plot_trajectories(case: Case, runs, path: str | Path) -> None:
     for index, run in enumerate(runs):
         colour = colours[index % len(colours)]
         spec = case.vehicle(run.vehicle_id)
-        corners = np.asarray(spec.to_vehicle().outline())
+        corners = vehicle_corners(spec)
         states = run.history
         axes.plot(states[:, 0], states[:, 1], color=colour, lw=1.2, label=f"{run.vehicle_id}: CG path")
         every = max(1, round(OUTLINE_INTERVAL / run.dt))
@@ -47,9 +51,9 @@ def plot_trajectories(case: Case, runs, path: str | Path) -> None:
             axes.plot(outline[:, 0], outline[:, 1], color=colour, lw=1.0 if k == 0 else 0.5, alpha=0.8)
         rest = body_outline(corners, run.rest_x, run.rest_y, run.rest_heading)
         axes.fill(rest[:-1, 0], rest[:-1, 1], color=colour, alpha=0.35, label=f"{run.vehicle_id}: rest")
-        axes.plot(*_nose(corners, run.rest_x, run.rest_y, run.rest_heading).T, color=colour, lw=1.5)
+        axes.plot(*nose(corners, run.rest_x, run.rest_y, run.rest_heading).T, color=colour, lw=1.5)
         first = states[0]
-        axes.plot(*_nose(corners, first[0], first[1], first[2]).T, color=colour, lw=1.5)
+        axes.plot(*nose(corners, first[0], first[1], first[2]).T, color=colour, lw=1.5)
         if spec.rest is not None:
             evidence = body_outline(corners, spec.rest.x, spec.rest.y, spec.rest.heading)
             axes.plot(evidence[:, 0], evidence[:, 1], "k--", lw=1.0, label=f"{run.vehicle_id}: evidence rest")

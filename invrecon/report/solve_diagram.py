@@ -12,8 +12,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from invrecon.models.geometry import rotate
 from invrecon.models.trajectory import trajectory
-from invrecon.report.diagram import _nose, body_outline
+from invrecon.report.diagram import body_outline, nose, vehicle_corners
+from invrecon.workflows.inputs import vehicle_model
 
 DELTA_V_ARROW_SCALE = 0.5
 """Metres of arrow per m/s of delta-V."""
@@ -34,13 +36,13 @@ def plot_solution(problem, result, path: str | Path) -> None:
     for i, vid in enumerate(problem.vehicle_ids):
         colour = colours[i % len(colours)]
         spec = problem.case.vehicle(vid)
-        vehicle = spec.to_vehicle()
-        corners = np.asarray(vehicle.outline())
+        vehicle = vehicle_model(spec)
+        corners = vehicle_corners(spec)
         x0, y0 = (float(v) for v in problem.known.position[i])
         heading = float(problem.known.heading[i])
         at_impact = body_outline(corners, x0, y0, heading)
         axes.fill(at_impact[:-1, 0], at_impact[:-1, 1], color=colour, alpha=0.25, label=f"{vid}: at impact")
-        axes.plot(*_nose(corners, x0, y0, heading).T, color=colour, lw=1.5)
+        axes.plot(*nose(corners, x0, y0, heading).T, color=colour, lw=1.5)
         separation = jax.tree_util.tree_map(lambda leaf, i=i: leaf[i], prediction.separation)
         wheels = jax.tree_util.tree_map(lambda leaf, i=i: leaf[i], problem.known.wheels)
         history = trajectory(vehicle, wheels, problem.known.scene, separation, problem.structure.settings)
@@ -53,13 +55,7 @@ def plot_solution(problem, result, path: str | Path) -> None:
             measured = body_outline(corners, spec.rest.x, spec.rest.y, spec.rest.heading)
             axes.plot(measured[:, 0], measured[:, 1], "k--", lw=1.0, label=f"{vid}: measured rest")
         v = result.vehicles[vid]
-        c, s = np.cos(heading), np.sin(heading)
-        dv = np.array(
-            [
-                v.delta_v_longitudinal.value * c - v.delta_v_lateral.value * s,
-                v.delta_v_longitudinal.value * s + v.delta_v_lateral.value * c,
-            ]
-        )
+        dv = np.asarray(rotate(heading, np.array([v.delta_v_longitudinal.value, v.delta_v_lateral.value])))
         axes.annotate(
             "",
             xy=(x0 + DELTA_V_ARROW_SCALE * dv[0], y0 + DELTA_V_ARROW_SCALE * dv[1]),

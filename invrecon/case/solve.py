@@ -1,4 +1,4 @@
-"""The ``[solve]`` section and ``[[edr]]`` evidence of a case file (issue 5, the inverse reconstruction).
+"""The ``[solve]`` section and ``[[edr]]`` evidence of a case file: the inverse reconstruction.
 
 ``[solve]`` says which quantities are unknown (each vehicle's impact speed and, where asked, the
 approach directions, restitution, impulse ratio, impact-centre offset, friction, masses, yaw inertias,
@@ -6,9 +6,6 @@ crush stiffness scales and post-impact wheel drag), where each vehicle's CG was 
 priors that override those of ``priors/``. ``[[edr]]`` holds event-data-recorder readings (pre-crash
 speed, delta-V) with their standard deviations. docs/case-files.md ("The inverse problem") documents
 every field; :mod:`invrecon.inverse` builds the problem from them.
-
-The tables follow case.py's conventions (unknown keys are errors, values frozen, quantities through
-:func:`invrecon.units.to_si`); they do not import case.py, which imports this module.
 """
 
 from __future__ import annotations
@@ -19,7 +16,7 @@ from typing import Annotated, Literal
 from annotated_types import Ge, Gt, Le
 from pydantic import Field, field_validator, model_validator
 
-from invrecon.schema import Length, Speed, Strict
+from invrecon.case._base import Length, Speed, Strict
 from invrecon.units import to_si
 
 _PositiveSpeed = Annotated[Speed, Gt(0.0)]

@@ -1,4 +1,4 @@
-"""Priors read from the data files in ``priors/``, as distributions in SI units.
+"""Priors read from the data files of ``priors/`` (installed as ``invrecon.priors``), in SI units.
 
 ``priors/crush_stiffness.csv``: CRASH3 A, B, G by vehicle class and face (seed 001 Table 1; the CRASH3
 categories 1 to 9 of SAE 870045 Table 1), each with a log-normal spread of a common scale factor.
@@ -6,7 +6,9 @@ categories 1 to 9 of SAE 870045 Table 1), each with a log-normal spread of a com
 section 5). ``priors/crush_stiffness.md`` gives the sources and the reasoning behind each spread.
 ``priors/friction.csv``, ``priors/impact.csv``, ``priors/yaw_inertia.csv``: the priors of the inverse
 problem (tire-road friction by surface, restitution and impulse ratio, yaw inertia from weight and
-class); ``priors/inverse.md`` gives their sources.
+class); ``priors/inverse.md`` gives their sources. The files are read through
+:mod:`importlib.resources`, so an installed wheel reads its own copy. Plain Python: the sampling
+methods import JAX when they are called.
 """
 
 from __future__ import annotations
@@ -15,15 +17,12 @@ import csv
 import math
 from dataclasses import dataclass
 from functools import cache
-from pathlib import Path
-
-import jax
-import jax.numpy as jnp
+from importlib import resources
 
 from invrecon.units import FOOT, INCH, POUND_FORCE, STANDARD_GRAVITY
 
-PRIORS_DIR = Path(__file__).resolve().parents[1] / "priors"
-"""The folder of prior data files."""
+PRIORS_PACKAGE = "invrecon.priors"
+"""The package that holds the prior data files (the repository's ``priors/`` folder)."""
 
 FACES = ("front", "rear", "side")
 """Faces in the stiffness tables; a case's left and right sides both use ``side``."""
@@ -36,12 +35,16 @@ class LogNormal:
     median: float
     sigma_log: float
 
-    def sample(self, key: jax.Array, shape: tuple[int, ...] = ()) -> jnp.ndarray:
-        """Draws [unit of the median]."""
-        return self.median * jnp.exp(self.sigma_log * jax.random.normal(key, shape))
+    def sample(self, key, shape: tuple[int, ...] = ()):
+        """Draws [unit of the median] from a JAX random ``key``."""
+        import jax
 
-    def logpdf(self, x: jnp.ndarray) -> jnp.ndarray:
-        """Log density at x > 0."""
+        return self.median * jax.numpy.exp(self.sigma_log * jax.random.normal(key, shape))
+
+    def logpdf(self, x):
+        """Log density at x > 0 (a JAX array)."""
+        import jax.numpy as jnp
+
         z = (jnp.log(x) - math.log(self.median)) / self.sigma_log
         return -0.5 * z**2 - jnp.log(x * self.sigma_log * math.sqrt(2.0 * math.pi))
 
@@ -70,7 +73,7 @@ class CrushStiffnessPrior:
     source: str
     note: str = ""
 
-    def sample(self, key: jax.Array, n: int) -> tuple[jnp.ndarray, jnp.ndarray, jnp.ndarray]:
+    def sample(self, key, n: int):
         """n draws of (A, B, G) [N/m, N/m^2, N], perfectly correlated through the scale."""
         k = self.scale.sample(key, (n,))
         return self.A * k, self.B * k, self.G * k
@@ -88,8 +91,8 @@ class PoleStiffnessPrior:
 
 
 def _rows(name: str) -> list[dict[str, str]]:
-    path = PRIORS_DIR / name
-    lines = [line for line in path.read_text(encoding="utf-8").splitlines() if line[:1] != "#"]
+    text = resources.files(PRIORS_PACKAGE).joinpath(name).read_text(encoding="utf-8")
+    lines = [line for line in text.splitlines() if line[:1] != "#"]
     return list(csv.DictReader(lines))
 
 

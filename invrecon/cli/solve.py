@@ -1,4 +1,4 @@
-"""``invrecon solve CASE [--method optax|casadi|crash3] [--json] [--plot FILE]`` (issue 5)."""
+"""``invrecon solve CASE [--method optax|casadi|crash3] [--json] [--plot FILE]``."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from invrecon.cli import (
+from invrecon.cli._common import (
     EXIT_NOT_CONVERGED,
     CaseArgument,
     JsonOption,
@@ -16,8 +16,8 @@ from invrecon.cli import (
     fail,
     print_json,
     read_case,
-    stderr,
     stdout,
+    warn,
 )
 from invrecon.units import MPH
 
@@ -30,23 +30,19 @@ MethodOption = Annotated[
 ]
 
 
-def _interval(estimate, factor: float = 1.0) -> dict:
-    return estimate.as_dict(factor)
-
-
 def result_payload(result) -> dict:
     """The JSON of a :class:`invrecon.inverse.Result` (SI, angles in degrees)."""
-    degrees = 180.0 / math.pi
+    degrees = math.degrees(1.0)
     vehicles = {}
     for vid, v in result.vehicles.items():
         vehicles[vid] = {
-            "impact_speed_mps": _interval(v.impact_speed),
-            "delta_v_mps": _interval(v.delta_v),
-            "delta_v_longitudinal_mps": _interval(v.delta_v_longitudinal),
-            "delta_v_lateral_mps": _interval(v.delta_v_lateral),
-            "pdof_deg": _interval(v.pdof, degrees),
+            "impact_speed_mps": v.impact_speed.as_dict(),
+            "delta_v_mps": v.delta_v.as_dict(),
+            "delta_v_longitudinal_mps": v.delta_v_longitudinal.as_dict(),
+            "delta_v_lateral_mps": v.delta_v_lateral.as_dict(),
+            "pdof_deg": v.pdof.as_dict(degrees),
             "clock": v.clock,
-            "ees_mps": _interval(v.ees) if v.ees is not None else None,
+            "ees_mps": v.ees.as_dict() if v.ees is not None else None,
             "separation_velocity_mps": list(v.separation_velocity),
             "separation_yaw_rate_deg_s": v.separation_yaw_rate * degrees,
             "rest_fit": None
@@ -78,7 +74,7 @@ def result_payload(result) -> dict:
         "message": result.message,
         "objective": None if not math.isfinite(result.objective) else result.objective,
         "vehicles": vehicles,
-        "unknowns": {name: _interval(e) for name, e in result.unknowns.items()},
+        "unknowns": {name: e.as_dict() for name, e in result.unknowns.items()},
         "large_residuals": result.large_residuals,
         "warnings": list(result.warnings),
         "crash3": crash3,
@@ -142,7 +138,7 @@ def solve(
         if plot is not None:
             stdout.print(f"scale diagram written to {plot}")
     for warning in result.warnings:
-        stderr.print(f"warning: {warning}", highlight=False, markup=False, soft_wrap=True)
+        warn(warning)
     if not result.converged:
         raise fail(f"the solve did not converge: {result.message}", EXIT_NOT_CONVERGED)
     if not result.fit_ok:

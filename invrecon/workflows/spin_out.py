@@ -1,4 +1,4 @@
-"""From a validated case to model runs: the trajectory to rest and SPIN2, per vehicle."""
+"""A case's vehicles from separation to rest: the planar spin-out simulation and SPIN2."""
 
 from __future__ import annotations
 
@@ -7,55 +7,18 @@ import math
 from typing import NamedTuple
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
 from invrecon.case import Case, VehicleSpec
 from invrecon.models.spin import Spin2Separation, spin2_separation
-from invrecon.models.trajectory import (
-    DEFAULT_DT,
-    FrictionZone,
-    PlanarState,
-    Rest,
-    Scene,
-    Settings,
-    rest_state,
-    separation_state,
-    trajectory,
+from invrecon.models.trajectory import Rest, rest_state, trajectory
+from invrecon.workflows.inputs import (
+    initial_state,
+    scene_from_case,
+    settings_from_case,
+    vehicle_model,
+    wheel_conditions,
 )
-
-
-def scene_from_case(case: Case) -> Scene:
-    """The case's scene as a :class:`Scene` pytree (SI)."""
-    zones = tuple(
-        FrictionZone(vertices=jnp.asarray(zone.polygon, dtype=float), multiplier=zone.multiplier)
-        for zone in case.scene.friction_zones
-    )
-    return Scene(friction=case.scene.friction, zones=zones, air_density=case.scene.air_density)
-
-
-def settings_from_case(case: Case, dt: float | None = None) -> Settings:
-    """Integration settings: ``dt`` if given, else the case's, else :data:`DEFAULT_DT`."""
-    step = dt if dt is not None else case.simulation.dt
-    return Settings(
-        dt=step if step is not None else DEFAULT_DT,
-        max_time=case.simulation.max_time,
-        stop_speed=case.simulation.stop_speed,
-        stop_yaw_rate=case.simulation.stop_yaw_rate,
-    )
-
-
-def initial_state(spec: VehicleSpec) -> PlanarState:
-    """The separation state of a vehicle; the case must give one."""
-    sep = spec.separation
-    if sep is None:
-        raise ValueError(
-            f"vehicles (id {spec.id!r}).separation: missing; a simulation starts from a separation state "
-            "(x, y, heading, forward_velocity, lateral_velocity, yaw_rate)"
-        )
-    return separation_state(
-        sep.x, sep.y, sep.heading, sep.forward_velocity, sep.lateral_velocity, sep.yaw_rate
-    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -83,7 +46,7 @@ def simulate_vehicle(
 ) -> VehicleRun:
     """Simulate one vehicle of ``case`` from separation to rest."""
     settings = settings_from_case(case, dt)
-    args = (spec.to_vehicle(), spec.to_wheel_conditions(), scene_from_case(case), initial_state(spec))
+    args = (vehicle_model(spec), wheel_conditions(spec), scene_from_case(case), initial_state(spec))
     states = None
     if history:
         result = _history(*args, settings=settings)
@@ -126,9 +89,9 @@ def deceleration_fraction(spec: VehicleSpec, friction: float) -> float:
     A locked wheel counts 1; a rolling or braked wheel its drag over the friction, plus for a brake
     slip s the brush force C_s s / (1 - s) over the friction force, at most 1.
     """
-    vehicle = spec.to_vehicle()
+    vehicle = vehicle_model(spec)
     loads = np.asarray(vehicle.static_wheel_loads())
-    wheels = (spec.wheels.lf, spec.wheels.rf, spec.wheels.lr, spec.wheels.rr)
+    wheels = spec.wheel_list
     shares = []
     for wheel, load in zip(wheels, loads, strict=True):
         if wheel.condition == "locked":
@@ -151,7 +114,7 @@ class Spin2Parameters(NamedTuple):
 def spin2_parameters(case: Case, spec: VehicleSpec) -> Spin2Parameters:
     """The wheelbase and k^2 of the vehicle, mu from the scene and tire, theta from
     :func:`deceleration_fraction`."""
-    vehicle = spec.to_vehicle()
+    vehicle = vehicle_model(spec)
     return Spin2Parameters(
         float(vehicle.wheelbase),
         float(vehicle.radius_of_gyration_squared),

@@ -1,0 +1,131 @@
+"""Case files: TOML, validated with pydantic, converted to SI.
+
+A case file starts with ``schema = 1``, holds a ``[scene]`` table, an array of tables ``[[vehicles]]``
+(each with an ``id``), and optional sections that later models use (``[impact]``, crush evidence per
+vehicle, ``[solve]``, ``[[edr]]``). Quantities are strings with units (``"3186 lbf"``, ``"42.1 mph"``)
+or bare SI numbers. Unknown keys are errors, and every error of a file is reported at once, each
+naming the file, the dotted field, the value and the rule (see :class:`CaseError`).
+docs/case-files.md documents every field.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any
+
+from pydantic import Field, ValidationError, model_validator
+
+from invrecon.case._base import Strict
+from invrecon.case.impact import ImpactSection
+from invrecon.case.scene import SceneSpec, SimulationSpec
+from invrecon.case.solve import EdrRecord, SolveSection
+from invrecon.case.vehicles import VehicleSpec
+
+SCHEMA_VERSION = 1
+
+
+class CaseError(ValueError):
+    """A case file that cannot be used; ``messages`` lists every problem found, one per field."""
+
+    def __init__(self, messages: list[str]):
+        self.messages = messages
+        super().__init__("\n".join(messages))
+
+
+class Case(Strict):
+    """A whole case file."""
+
+    schema_version: Annotated[int, Field(alias="schema")]
+    name: str = ""
+    description: str = ""
+    references: list[str] = []
+    scene: SceneSpec
+    vehicles: Annotated[list[VehicleSpec], Field(min_length=1)]
+    simulation: SimulationSpec = SimulationSpec()
+    impact: ImpactSection | None = None
+    solve: SolveSection | None = None
+    edr: list[EdrRecord] = []
+
+    @model_validator(mode="before")
+    @classmethod
+    def _schema_first(cls, data: Any) -> Any:
+        if isinstance(data, dict):
+            version = data.get("schema")
+            if version is None:
+                raise ValueError(f"the file must start with schema = {SCHEMA_VERSION}")
+            if version != SCHEMA_VERSION:
+                raise ValueError(
+                    f"schema = {version!r} is not supported; this invrecon reads schema = {SCHEMA_VERSION}"
+                )
+        return data
+
+    @model_validator(mode="after")
+    def _unique_ids(self) -> Case:
+        seen: set[str] = set()
+        for vehicle in self.vehicles:
+            if vehicle.id in seen:
+                raise ValueError(f"vehicle id {vehicle.id!r} is used twice; ids must be unique")
+            seen.add(vehicle.id)
+        return self
+
+    def vehicle(self, vehicle_id: str) -> VehicleSpec:
+        """The vehicle with this id."""
+        for vehicle in self.vehicles:
+            if vehicle.id == vehicle_id:
+                return vehicle
+        known = ", ".join(v.id for v in self.vehicles)
+        raise KeyError(f"no vehicle with id {vehicle_id!r}; the case has {known}")
+
+
+def _dotted(location: tuple[Any, ...]) -> str:
+    text = ""
+    for part in location:
+        if isinstance(part, int):
+            text += f"[{part}]"
+        else:
+            text += f".{part}" if text else str(part)
+    return text or "(top level)"
+
+
+def _field_message(error: dict[str, Any]) -> str:
+    location = _dotted(tuple(p for p in error["loc"] if p not in ("function-after",)))
+    message = error["msg"].removeprefix("Value error, ")
+    if error["type"] == "extra_forbidden":
+        return f"{location}: unknown key (value {error['input']!r}); check its spelling"
+    if error["type"] == "missing":
+        return f"{location}: required field is missing"
+    value = error.get("input")
+    if isinstance(value, dict):
+        return f"{location}: {message}"
+    return f"{location} = {value!r}: {message}"
+
+
+def parse_case(data: dict[str, Any], source: str = "<case>") -> Case:
+    """Validate a case already read from TOML; raise :class:`CaseError` listing every problem."""
+    try:
+        return Case.model_validate(data)
+    except ValidationError as err:
+        messages = [f"{source}: {_field_message(e)}" for e in err.errors()]
+        raise CaseError(messages) from None
+
+
+def load_case(path: str | Path) -> Case:
+    """Read and validate a case file.
+
+    Raises
+    ------
+    CaseError
+        When the file is missing, is not TOML, or breaks the schema; each message names the file and
+        the dotted field (``vehicles[0].tires.cornering_stiffness``), the value and the rule.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as err:
+        raise CaseError([f"{path}: cannot be read ({err.strerror or err})"]) from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise CaseError([f"{path}: not valid TOML: {err}"]) from None
+    return parse_case(data, str(path))

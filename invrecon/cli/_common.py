@@ -1,0 +1,61 @@
+"""What every command shares: the consoles, exit codes, case reading, JSON output, option types."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.console import Console
+
+from invrecon.case import Case, CaseError, load_case
+
+EXIT_BAD_INPUT = 2
+EXIT_NOT_CONVERGED = 1
+
+stdout = Console()
+stderr = Console(stderr=True)
+
+CaseArgument = Annotated[Path, typer.Argument(help="Case file (TOML).", show_default=False)]
+JsonOption = Annotated[bool, typer.Option("--json", help="Print the result as JSON on stdout.")]
+PlotOption = Annotated[
+    Path | None, typer.Option("--plot", help="Write a scale diagram to this file (PNG, PDF, SVG).")
+]
+
+
+def fail(message: str, code: int = EXIT_BAD_INPUT) -> typer.Exit:
+    """Print ``message`` on stderr and return the exit to raise."""
+    stderr.print("[bold red]error:[/] ", end="", highlight=False)
+    stderr.print(message, highlight=False, markup=False, soft_wrap=True)
+    return typer.Exit(code)
+
+
+def warn(message: str) -> None:
+    """Print a warning on stderr."""
+    stderr.print(f"warning: {message}", highlight=False, markup=False, soft_wrap=True)
+
+
+def read_case(path: Path) -> Case:
+    """Load a case file or exit with code 2 and every problem on stderr."""
+    try:
+        return load_case(path)
+    except CaseError as err:
+        for message in err.messages:
+            stderr.print(message, highlight=False, markup=False, soft_wrap=True)
+        raise typer.Exit(EXIT_BAD_INPUT) from None
+
+
+def print_json(payload: dict[str, Any]) -> None:
+    """Write ``payload`` as JSON on stdout; a non-finite number is a bug, so it is refused."""
+    sys.stdout.write(json.dumps(payload, indent=2, allow_nan=False) + "\n")
+
+
+def finite(value: float) -> float:
+    """``value`` as a float, or exit 1 saying the model returned a non-finite value."""
+    value = float(value)
+    if not math.isfinite(value):
+        raise fail(f"the model returned a non-finite value ({value})", EXIT_NOT_CONVERGED)
+    return value
