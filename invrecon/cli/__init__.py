@@ -2,10 +2,14 @@
 
 Every subcommand takes ``--json`` (the machine-readable result alone on stdout). Exit codes: 0
 success, 2 bad input (the message on stderr names the field), 1 a solver that did not converge.
-The command modules import the models only inside the commands that run them.
+The command modules import the models only inside the commands that run them. The ``invrecon``
+script keeps JAX's compiled code between runs in ``$INVRECON_CACHE_DIR`` (default
+``~/.cache/invrecon/jax``; ``INVRECON_CACHE_DIR=off`` switches it off).
 """
 
 from __future__ import annotations
+
+import os
 
 import typer
 
@@ -15,6 +19,7 @@ from invrecon.cli.impact import impact
 from invrecon.cli.simulate import simulate
 from invrecon.cli.solve import solve
 from invrecon.cli.spin2 import spin2
+from invrecon.config import compilation_cache_dir, compilation_cache_environment
 
 app = typer.Typer(
     name="invrecon",
@@ -32,5 +37,8 @@ app.command("solve")(solve)
 
 
 def main() -> None:
-    """Entry point of the ``invrecon`` script."""
+    """Entry point of the ``invrecon`` script: the compilation cache on (see :mod:`invrecon.config`),
+    then the command."""
+    for name, value in compilation_cache_environment(compilation_cache_dir()).items():
+        os.environ.setdefault(name, value)
     app()

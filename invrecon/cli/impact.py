@@ -6,7 +6,6 @@ import math
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
 from rich.table import Table
 
@@ -73,7 +72,7 @@ def impact(case: CaseArgument, json_output: JsonOption = False, plot: ImpactPlot
     for column in columns:
         table.add_column(column, justify="right")
     for i, vehicle_id in enumerate(ids):
-        speed = float(np.hypot(*np.asarray(result.post_velocity[i])))
+        speed = math.hypot(*(float(v) for v in result.post_velocity[i]))
         long, lat = (float(x) / MPH for x in result.delta_v_components[i])
         table.add_row(
             vehicle_id,

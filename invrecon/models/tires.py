@@ -3,6 +3,8 @@
 All functions act elementwise on arrays (one entry per wheel) and are smooth enough for gradients:
 the Fiala curve has a continuous slope at saturation, and the signs of low velocities are smoothed
 over a small speed (``SIGN_SPEED``) so that a wheel passing through zero speed does not jolt.
+:func:`normal_loads` keeps the normal loads under load transfer non-negative: a wheel that lifts
+off carries no load, and so no force.
 """
 
 from __future__ import annotations
@@ -22,6 +24,9 @@ EDSMAC4 stop speed of 0.11 m/s is still saturated, so the rest state is not move
 SIGN_SPEED = 0.05
 """Speed [m/s] over which the direction of a drag or sliding force is smoothed near zero velocity."""
 
+LIFT_BAND = 0.01
+"""Fraction [-] of a wheel's static load over which its load blends into zero as the wheel lifts off."""
+
 
 def smooth_sign(value: Array, scale: float) -> Array:
     """x / sqrt(x^2 + scale^2): the sign of ``value``, smoothed over ``scale`` (same unit)."""
@@ -34,21 +39,85 @@ def fiala_force(stiffness_slip: Array, peak_force: Array) -> Array:
     Parameters
     ----------
     stiffness_slip : [N] slip times its stiffness, kappa = C * tan(alpha) (or C_s * sigma_x).
-    peak_force : [N] the friction limit mu * F_z, positive.
+    peak_force : [N] the friction limit mu * F_z, >= 0 (zero for a wheel off the ground).
 
     Returns
     -------
     [N] F = kappa - kappa |kappa| / (3 F_p) + kappa^3 / (27 F_p^2) for |kappa| <= 3 F_p, and
-    F_p sign(kappa) beyond; the slope falls from 1 to 0 at saturation, so F is C^1.
+    F_p sign(kappa) beyond; the slope falls from 1 to 0 at saturation, so F is C^1. Zero where
+    F_p = 0, with finite gradients.
 
     Notes
     -----
     Fiala (1954), the side-force function used by EDSMAC4 (SAE 2020-01-0639, "HVE EDSMAC4"); the
     friction circle bounds the resultant by mu F_z (seed 001, "USMAC trajectory simulation").
+    The curve is evaluated as kappa (1 - t + t^2 / 3) with t = |kappa| / (3 F_p) < 1 only where it
+    is not saturated; elsewhere (F_p = 0 included) its inputs are replaced by harmless ones, so that
+    neither branch divides by zero, in the value or in its gradient.
     """
     limit = 3.0 * peak_force
-    kappa = jnp.clip(stiffness_slip, -limit, limit)
-    return kappa - kappa * jnp.abs(kappa) / limit + kappa**3 / (3.0 * limit * limit)
+    saturated = jnp.abs(stiffness_slip) >= limit
+    kappa = jnp.where(saturated, 0.0, stiffness_slip)
+    ratio = jnp.abs(kappa) / jnp.where(saturated, 1.0, limit)
+    curve = kappa * (1.0 - ratio + ratio * ratio / 3.0)
+    return jnp.where(saturated, jnp.sign(stiffness_slip) * peak_force, curve)
+
+
+def _floor_at_zero(load: Array, band: Array) -> Array:
+    """max(load, 0) [N], rounded over +-``band`` [N] by a parabola: C^1, never below max(load, 0)."""
+    rounded = (load + band) ** 2 / (4.0 * band)
+    return jnp.where(load >= band, load, jnp.where(load <= -band, 0.0, rounded))
+
+
+def _total(loads: Array) -> Array:
+    """The sum [N] of the four wheels' loads, written out (XLA fuses it, where a reduction ends a fusion)."""
+    return loads[0] + loads[1] + loads[2] + loads[3]
+
+
+def _axle_totals(loads: Array) -> Array:
+    """The load [N] of each wheel's axle, per wheel (wheels LF, RF, LR, RR)."""
+    front = loads[0] + loads[1]
+    rear = loads[2] + loads[3]
+    return jnp.stack([front, front, rear, rear])
+
+
+def normal_loads(static: Array, pitch: Array, roll: Array) -> Array:
+    """Normal loads of the four wheels under quasi-static load transfer, none below zero.
+
+    Parameters
+    ----------
+    static : [N] static loads of the wheels LF, RF, LR, RR, positive.
+    pitch : [N] longitudinal load transfer to each wheel: equal on the two wheels of an axle, the
+        front's opposite to the rear's.
+    roll : [N] lateral load transfer to each wheel: opposite on the two wheels of an axle.
+
+    Returns
+    -------
+    [N] the loads static + pitch + roll, exactly, while every wheel keeps more than ``LIFT_BAND``
+    of its static load. A wheel that the transfer would take below zero is off the ground: its load
+    blends into zero over that band (so its tire force, at most mu F_z, goes smoothly to zero), and
+    the load it cannot give up stays with the other wheel of its axle (under roll) or with the other
+    axle (under pitch).
+
+    Notes
+    -----
+    The loads always add up to the weight, so the tire forces stay within mu m g and the
+    quasi-static fixed point (acceleration, load transfer, tire forces, acceleration) stays bounded
+    however high the friction or the CG. A hard clamp at zero instead adds the missing load to the
+    vehicle's weight: the outer wheel of a lifted axle gains load with the lateral acceleration,
+    which raises the acceleration further, and the passes diverge where mu h / T exceeds about 1
+    (a sideways slide at mu = 2 with a 1 m CG on a 1.48 m track reaches 67 g within ten passes).
+    Where both inner wheels are off the ground the vehicle would tip; the planar model has no roll
+    degree of freedom, so it keeps sliding on its outer wheels. The roll moment a lifted axle cannot
+    take is not passed to the other axle.
+    """
+    band = LIFT_BAND * static
+    pitched = static + pitch
+    kept = _floor_at_zero(pitched, band)
+    pitched = kept * (_total(pitched) / _total(kept))
+    loads = pitched + roll
+    kept = _floor_at_zero(loads, band)
+    return kept * (_axle_totals(loads) / _axle_totals(kept))
 
 
 class SlipState(NamedTuple):
@@ -133,7 +202,7 @@ def wheel_forces(
     ----------
     forward_velocity, lateral_velocity : [m/s] velocity of the wheel centre along and across the
         wheel plane.
-    normal_force : [N] vertical load, >= 0.
+    normal_force : [N] vertical load, >= 0 (a wheel with none carries no force).
     friction : [-] tire-road friction at the wheel.
     cornering_stiffness : [N/rad] side force per radian of slip angle.
     longitudinal_stiffness : [N] brake force per unit of brake slip.

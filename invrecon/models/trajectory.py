@@ -22,7 +22,7 @@ import jax.numpy as jnp
 from jax import Array
 
 from invrecon.models.geometry import rotate, unrotate
-from invrecon.models.tires import forces_at_load, slip_state
+from invrecon.models.tires import forces_at_load, normal_loads, slip_state
 from invrecon.units import MPH, STANDARD_GRAVITY
 from invrecon.vehicle import Vehicle, WheelConditions, pytree
 
@@ -289,7 +289,7 @@ def _derivative(state: Array, transfer: Array, model: _Model, passes: int):
     aero_moment = -model.side_force_arm * aero_y
 
     def resultant(ax, ay):
-        normal = jnp.maximum(model.static + model.pitch * ax + model.roll * ay, 0.0)
+        normal = normal_loads(model.static, model.pitch * ax, model.roll * ay)
         fx_w, fy_w = forces_at_load(slips, normal)
         fx = fx_w * cd - fy_w * sd
         fy = fx_w * sd + fy_w * cd
