@@ -26,13 +26,12 @@ from pathlib import Path
 
 import jax.numpy as jnp
 import numpy as np
-from scipy.optimize import brentq
 
+from invrecon.batch.synthetic import crush_scale, depth_list, rest_lines
 from invrecon.case import parse_case
 from invrecon.config import enable_float64
 from invrecon.inverse import build_problem, predict
-from invrecon.units import FOOT, POUND_FORCE
-from invrecon.workflows.damage import analyse_vehicle
+from invrecon.units import FOOT, INCH, POUND_FORCE
 
 enable_float64()
 
@@ -237,14 +236,6 @@ SHAPES = {
 }
 
 
-def _depths(values_in: list[float]) -> str:
-    return ", ".join(f'"{v:.2f} in"' for v in values_in)
-
-
-def _rest(x: float, y: float, heading: float) -> str:
-    return f'x = "{x / FOOT:.2f} ft"\ny = "{y / FOOT:.2f} ft"\nheading = "{math.degrees(heading):.2f} deg"\n'
-
-
 def _fill(spec, rest, crush, normal=0.0) -> str:
     split = f"{normal / (FOOT * POUND_FORCE):,.0f} ft*lb, " + ", ".join(
         f"{round(100 * s)} % in the {vid.replace('_', ' ')}" for vid, s in spec["shares"].items()
@@ -263,8 +254,8 @@ def make(spec) -> str:
     """The case file's text for one template."""
     name = spec["path"].name
     shapes = SHAPES[name]
-    placeholder_rest = {vid: _rest(0.0, 0.0, 0.0) for vid in shapes}
-    placeholder_crush = {vid: _depths([10.0 * s for s in shape]) for vid, shape in shapes.items()}
+    placeholder_rest = {vid: rest_lines(0.0, 0.0, 0.0) for vid in shapes}
+    placeholder_crush = {vid: depth_list([10.0 * s for s in shape]) for vid, shape in shapes.items()}
     data = tomllib.loads(_fill(spec, placeholder_rest, placeholder_crush))
     problem = build_problem(parse_case(data, name))
     prediction = predict(problem.structure, problem.known, problem.truth())
@@ -274,20 +265,11 @@ def make(spec) -> str:
     rest, crush = {}, {}
     for i, vid in enumerate(problem.vehicle_ids):
         x, y, heading = (float(v) for v in prediction.rest[i])
-        rest[vid] = _rest(x, y, heading)
-        index = [v["id"] for v in data["vehicles"]].index(vid)
-
-        def energy(scale, index=index, vid=vid):
-            trial = {**data, "vehicles": [dict(v) for v in data["vehicles"]]}
-            trial["vehicles"][index]["crush"] = {
-                **data["vehicles"][index]["crush"],
-                "depths": [f"{scale * s} in" for s in shapes[vid]],
-            }
-            vehicle = parse_case(trial, name).vehicles[index]
-            return analyse_vehicle(vehicle, f"vehicles[{index}]").energy - spec["shares"][vid] * normal
-
-        scale = brentq(energy, 0.01, 100.0, xtol=1e-10)
-        crush[vid] = _depths([scale * s for s in shapes[vid]])
+        rest[vid] = rest_lines(x, y, heading)
+        profile = problem.case.vehicle(vid).crush
+        shape = np.asarray(shapes[vid]) * INCH
+        scale = crush_scale(shape, profile.width, *profile.coefficients(), spec["shares"][vid] * normal)
+        crush[vid] = depth_list([scale * s for s in shapes[vid]])
     return _fill(spec, rest, crush, normal)
 
 

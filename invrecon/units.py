@@ -27,6 +27,7 @@ def registry() -> pint.UnitRegistry:
 
     return pint.UnitRegistry()
 
+
 STANDARD_GRAVITY = 9.80665
 """Standard acceleration of gravity [m/s^2] (32.174 ft/s^2, 386.1 in/s^2)."""
 
@@ -66,6 +67,8 @@ SI_UNITS: dict[str, str] = {
     "force_per_width": "N/m",
     "density": "kg/m^3",
     "energy": "J",
+    "damping": "N*s/m",
+    "soil_modulus": "N/m^4",
     "dimensionless": "",
 }
 
@@ -95,6 +98,8 @@ _NAMES: dict[str, str] = {
     "force_per_width": "a force per width",
     "density": "a density",
     "energy": "an energy",
+    "damping": "a damping coefficient",
+    "soil_modulus": "a soil modulus",
     "dimensionless": "a dimensionless number",
 }
 
@@ -115,6 +120,8 @@ _EXAMPLE_UNITS: dict[str, str] = {
     "force_per_width": "lbf/in",
     "density": "kg/m^3",
     "energy": "ft*lbf",
+    "damping": "lbf*s/ft",
+    "soil_modulus": "lbf/in^4",
     "dimensionless": "",
 }
 
@@ -180,7 +187,7 @@ def to_si(value: object, kind: str, *, largest: float = LARGEST_MAGNITUDE) -> fl
     """
     unit = _si_unit(kind)
     if isinstance(value, bool):
-        raise UnitError(f"expected a number or a quantity string in {unit:~P}, got a boolean")
+        raise UnitError(f"expected {_NAMES[kind]} (a number or a quantity string), got a boolean")
     if isinstance(value, int | float):
         try:
             magnitude = float(value)
@@ -193,7 +200,7 @@ def to_si(value: object, kind: str, *, largest: float = LARGEST_MAGNITUDE) -> fl
         magnitude = _parse_string(value, kind, unit)
     else:
         raise UnitError(
-            f"expected a number (SI, {unit:~P}) or a string with a unit, got {type(value).__name__}"
+            f"expected {_NAMES[kind]}: a number (SI) or a string with a unit, got {type(value).__name__}"
         )
     if not math.isfinite(magnitude):
         raise UnitError(f"{value!r} is not a finite number")

@@ -175,8 +175,13 @@ def test_every_kind_has_a_name_and_an_example_unit():
             assert math.isfinite(to_si(f"1 {unit}", kind))
 
 
+def _case_files():
+    """The case files of cases/ (other TOML files there, such as DOE factor files, have no schema)."""
+    return [path for path in sorted(CASES.glob("*.toml")) if "schema" in tomllib.loads(path.read_text())]
+
+
 def test_every_bundled_case_still_loads_and_the_accord_converts_as_before():
-    for path in sorted(CASES.glob("*.toml")):
+    for path in _case_files():
         load_case(path)
     spec = load_case(CASES / "sae_2020_0639_accord_nominal.toml").vehicles[0]
     assert spec.mass_kg == pytest.approx(3186 * POUND_FORCE / STANDARD_GRAVITY, rel=1e-12)
@@ -202,7 +207,7 @@ def _quantity_strings(table, found):
 
 def test_every_quantity_string_of_the_bundled_cases_parses_for_some_kind():
     texts = set()
-    for path in CASES.glob("*.toml"):
+    for path in _case_files():
         _quantity_strings(tomllib.loads(path.read_text()), texts)
     assert len(texts) > 100
     for text in texts:

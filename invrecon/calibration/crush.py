@@ -36,6 +36,7 @@ from invrecon.data.nhtsa import BarrierTest
 from invrecon.models import crush
 from invrecon.models.geometry import safe_sqrt
 from invrecon.units import KILOMETRE_PER_HOUR, MPH
+from invrecon.validation import validate_forced_intercept, validate_restitution
 
 DEFAULT_FORCED_B0 = 5.0 * MPH
 """Seed 001: a delta-V intercept "near 5 MPH, at which no residual damage occurs" [m/s]."""
@@ -250,7 +251,7 @@ def fit_crush_coefficients(
         residuals=residuals,
         closed_form=(float(closed[0]), float(closed[1])),
         restitution=restitution,
-        warnings=_data_warnings(tests, free, y, label),
+        warnings=_data_warnings(tests, free, y, label) + _intercept_warnings(float(theta[0]), A, label),
     )
 
 
@@ -267,10 +268,15 @@ def _checked_weights(tests, intercept: str, b0: float, weights, restitution: flo
             "intercept needs tests at two or more crush levels. Use --intercept forced, which "
             "seed 001 warns is unreliable from a single test."
         )
-    if intercept == "forced" and not (math.isfinite(b0) and b0 >= 0):
-        raise CrushFitError(f"--b0 = {b0} m/s: the forced intercept must be finite and >= 0")
-    if not (math.isfinite(restitution) and 0.0 <= restitution <= 1.0):
-        raise CrushFitError(f"--restitution = {restitution}: must lie in [0, 1]")
+    if intercept == "forced":
+        try:
+            validate_forced_intercept(b0)
+        except ValueError as err:
+            raise CrushFitError(f"--b0 = {b0:.4g} m/s: {err}") from None
+    try:
+        validate_restitution(restitution)
+    except ValueError as err:
+        raise CrushFitError(f"--restitution = {restitution}: {err}") from None
     if weights is None:
         return np.ones(n)
     w = np.asarray(weights, dtype=float)
@@ -314,6 +320,16 @@ def _data_warnings(tests, free: bool, y: np.ndarray, label: str) -> tuple[str, .
             "the data (seed 001, Figure 18); consider --intercept forced"
         )
     return tuple(warnings)
+
+
+def _intercept_warnings(b0: float, A: float, label: str) -> tuple[str, ...]:
+    """A free intercept below zero: the line gives a negative A, which no CRASH3 face has."""
+    if b0 >= 0:
+        return ()
+    return (
+        f"{label}: the free intercept b0 = {b0 / MPH:.2f} mph is negative, so A = {A:.4g} N/m is "
+        "negative; a crush case refuses such an A (consider --intercept forced)",
+    )
 
 
 def _coefficients_with_errors(theta, cov_b: np.ndarray, test_mass: float, width: float):

@@ -2,17 +2,29 @@
 
 Every table of a case file derives from :class:`Strict` (unknown keys are errors, values frozen);
 every quantity field uses one of the annotated types below, which read a number (SI) or a string
-with a unit through :func:`invrecon.units.to_si` and store the SI magnitude.
+with a unit through :func:`invrecon.units.to_si` and store the SI magnitude, or a type made by
+:func:`bounded`, which also checks the field's range (the limits are in :mod:`invrecon.validation`).
 """
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
-from annotated_types import Ge, Le
-from pydantic import BaseModel, BeforeValidator, ConfigDict
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict
 
-from invrecon.units import to_si
+from invrecon.units import DEGREE, SI_UNITS, to_si
+from invrecon.validation import (
+    MAX_DIRECTION,
+    MAX_HEADING,
+    MAX_POSITION,
+    MAX_SPEED,
+    MAX_VEHICLE_LENGTH,
+    MAX_YAW_RATE,
+    validate_range,
+)
+
+# The unit a range is shown in, and its size in SI, where it is not the SI unit.
+_SHOWN_UNITS: dict[str, tuple[str, float]] = {"angle": ("deg", DEGREE), "angular_velocity": ("deg/s", DEGREE)}
 
 
 class Strict(BaseModel):
@@ -26,18 +38,38 @@ def si(kind: str) -> BeforeValidator:
     return BeforeValidator(lambda value: to_si(value, kind))
 
 
+def bounded(kind: str, low: float, high: float, *, above: bool = False) -> Any:
+    """A quantity of ``kind`` that must lie in [low, high], or (low, high] with ``above`` [SI].
+
+    The message of a value out of range shows the range in the SI unit of ``kind`` (angles and
+    angular velocities in degrees).
+    """
+    unit, scale = _SHOWN_UNITS.get(kind, (SI_UNITS[kind], 1.0))
+
+    def in_range(value: float) -> float:
+        validate_range(value, low, high, unit=unit, scale=scale, above=above)
+        return value
+
+    return Annotated[float, si(kind), AfterValidator(in_range)]
+
+
 Length = Annotated[float, si("length")]
-Area = Annotated[float, si("area")]
-Mass = Annotated[float, si("mass")]
-Force = Annotated[float, si("force")]
-Time = Annotated[float, si("time")]
-Speed = Annotated[float, si("speed")]
-Angle = Annotated[float, si("angle")]
-AngularVelocity = Annotated[float, si("angular_velocity")]
-YawInertia = Annotated[float, si("yaw_inertia")]
-CorneringStiffness = Annotated[float, si("cornering_stiffness")]
-ForcePerWidth = Annotated[float, si("force_per_width")]
-StiffnessPerWidth = Annotated[float, si("stiffness_per_width")]
-Density = Annotated[float, si("density")]
+"""A length [m] whose range its field's validator checks (a crush profile's depths)."""
 Number = Annotated[float, si("dimensionless")]
-Fraction = Annotated[float, si("dimensionless"), Ge(0.0), Le(1.0)]
+"""A number [-] whose range its field's validator checks (a restitution)."""
+Fraction = bounded("dimensionless", 0.0, 1.0)
+"""A share [-] in [0, 1]."""
+Position = bounded("length", -MAX_POSITION, MAX_POSITION)
+"""A coordinate [m] in the ground frame."""
+OnVehicle = bounded("length", -MAX_VEHICLE_LENGTH, MAX_VEHICLE_LENGTH)
+"""A signed distance [m] measured on a vehicle (an offset, an arm, an impact centre)."""
+Heading = bounded("angle", -MAX_HEADING, MAX_HEADING)
+"""A continuous heading [rad] (whole turns count)."""
+Direction = bounded("angle", -MAX_DIRECTION, MAX_DIRECTION)
+"""A direction [rad]: a PDOF or a crush plane."""
+Velocity = bounded("speed", -MAX_SPEED, MAX_SPEED)
+"""A signed speed or velocity component [m/s]."""
+PositiveSpeed = bounded("speed", 0.0, MAX_SPEED, above=True)
+"""A speed [m/s] above 0 (a bound or a standard deviation)."""
+YawRate = bounded("angular_velocity", -MAX_YAW_RATE, MAX_YAW_RATE)
+"""A yaw rate [rad/s], clockwise positive."""

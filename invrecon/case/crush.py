@@ -11,13 +11,15 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from annotated_types import Ge, Gt, Le
 from pydantic import Field, ValidationInfo, field_validator, model_validator
 
-from invrecon.case._base import Angle, Force, ForcePerWidth, Length, StiffnessPerWidth, Strict
+from invrecon.case._base import Direction, Fraction, Length, OnVehicle, Strict, bounded
 from invrecon.data.priors import crush_stiffness_prior
 from invrecon.validation import (
+    CRUSH_B_RANGE,
     FACE_NORMAL_DIRECTION,
+    MAX_CRUSH_A,
+    MAX_CRUSH_G,
     REVISED_ECF_FRICTION,
     correction_angle,
     validate_correction_angle,
@@ -25,17 +27,17 @@ from invrecon.validation import (
     validate_damage_width,
 )
 
-_ForcePerWidth = Annotated[ForcePerWidth, Gt(0.0)]
-_StiffnessPerWidth = Annotated[StiffnessPerWidth, Gt(0.0)]
-_Force = Annotated[Force, Ge(0.0)]
+_A = bounded("force_per_width", 0.0, MAX_CRUSH_A, above=True)
+_B = bounded("stiffness_per_width", *CRUSH_B_RANGE)
+_G = bounded("force", 0.0, MAX_CRUSH_G)
 
 
 class StiffnessSpec(Strict):
     """CRASH3 crush coefficients of the damaged face: A [N/m], B [N/m^2], G [N] (default A^2/2B)."""
 
-    A: _ForcePerWidth
-    B: _StiffnessPerWidth
-    G: _Force | None = None
+    A: _A
+    B: _B
+    G: _G | None = None
 
 
 class CrushEvidence(Strict):
@@ -43,11 +45,11 @@ class CrushEvidence(Strict):
 
     side: Literal["front", "rear", "left", "right"]
     width: Length
-    offset: Length = 0.0
+    offset: OnVehicle = 0.0
     depths: list[Length]
     energy_correction: Literal["crash3", "revised"] = "crash3"
-    friction: Annotated[float, Ge(0.0), Le(1.0)] = REVISED_ECF_FRICTION
-    pdof: Angle | None = None
+    friction: Fraction = REVISED_ECF_FRICTION
+    pdof: Direction | None = None
     stiffness: StiffnessSpec | None = None
     stiffness_class: Annotated[str | int | None, Field(alias="class")] = None
 

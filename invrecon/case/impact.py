@@ -16,8 +16,10 @@ from typing import Annotated
 
 from pydantic import Field, field_validator, model_validator
 
-from invrecon.case._base import Angle, AngularVelocity, Length, Number, Speed, Strict
-from invrecon.validation import validate_restitution
+from invrecon.case._base import Direction, Heading, Number, OnVehicle, Strict, Velocity, YawRate, bounded
+from invrecon.validation import MAX_IMPULSE_RATIO, validate_restitution
+
+_ImpulseRatio = bounded("dimensionless", -MAX_IMPULSE_RATIO, MAX_IMPULSE_RATIO)
 
 
 class ImpactVehicleSpec(Strict):
@@ -28,11 +30,11 @@ class ImpactVehicleSpec(Strict):
     """
 
     id: str
-    impact_centre: tuple[Length, Length]
-    heading: Angle = 0.0
-    velocity: tuple[Speed, Speed] | None = None
-    speed: Speed | None = None
-    yaw_rate: AngularVelocity = 0.0
+    impact_centre: tuple[OnVehicle, OnVehicle]
+    heading: Heading = 0.0
+    velocity: tuple[Velocity, Velocity] | None = None
+    speed: Velocity | None = None
+    yaw_rate: YawRate = 0.0
 
     @model_validator(mode="after")
     def _one_velocity(self) -> ImpactVehicleSpec:
@@ -51,10 +53,10 @@ class ImpactSection(Strict):
     """The ``[impact]`` table: two vehicles and the collision parameters."""
 
     vehicles: Annotated[list[ImpactVehicleSpec], Field(min_length=2, max_length=2)]
-    crush_plane_angle: Angle
+    crush_plane_angle: Direction
     restitution: Number
-    impulse_ratio: Number | None = None
-    impulse_ratio_fraction: Number | None = None
+    impulse_ratio: _ImpulseRatio | None = None
+    impulse_ratio_fraction: _ImpulseRatio | None = None
 
     @field_validator("restitution")
     @classmethod

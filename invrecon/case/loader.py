@@ -4,7 +4,8 @@ A case file starts with ``schema = 1``, holds a ``[scene]`` table, an array of t
 (each with an ``id``), and optional sections that later models use (``[impact]``, crush evidence per
 vehicle, ``[solve]``, ``[[edr]]``). Quantities are strings with units (``"3186 lbf"``, ``"42.1 mph"``)
 or bare SI numbers. Unknown keys are errors, and every error of a file is reported at once, each
-naming the file, the dotted field, the value and the rule (see :class:`CaseError`).
+naming the file, the dotted field, the value and the rule (see :class:`CaseError`). A file is UTF-8,
+at most :data:`MAX_FILE_SIZE` bytes, and nests tables and arrays at most :data:`MAX_NESTING` deep.
 docs/case-files.md documents every field.
 """
 
@@ -21,8 +22,19 @@ from invrecon.case.impact import ImpactSection
 from invrecon.case.scene import SceneSpec, SimulationSpec
 from invrecon.case.solve import EdrRecord, SolveSection
 from invrecon.case.vehicles import VehicleSpec
+from invrecon.validation import decode_utf8
 
 SCHEMA_VERSION = 1
+
+MAX_FILE_SIZE = 1 << 20
+"""The largest case file read [bytes]: 1 MiB, about a hundred times the largest bundled case."""
+
+MAX_NESTING = 10
+"""The deepest nesting of tables and arrays in a case file, the file's own table counted; the
+schema's deepest is 6 (a vertex ``scene.friction_zones[0].polygon[0]``)."""
+
+MAX_SHOWN = 80
+"""The most characters of a value shown in a message."""
 
 
 class CaseError(ValueError):
@@ -36,7 +48,7 @@ class CaseError(ValueError):
 class Case(Strict):
     """A whole case file."""
 
-    schema_version: Annotated[int, Field(alias="schema")]
+    schema_version: Annotated[int, Field(alias="schema", strict=True)]
     name: str = ""
     description: str = ""
     references: list[str] = []
@@ -54,9 +66,15 @@ class Case(Strict):
             version = data.get("schema")
             if version is None:
                 raise ValueError(f"the file must start with schema = {SCHEMA_VERSION}")
+            if type(version) is not int:
+                raise ValueError(
+                    f"schema = {_shown(version)} is not an integer; this invrecon reads "
+                    f"schema = {SCHEMA_VERSION}"
+                )
             if version != SCHEMA_VERSION:
                 raise ValueError(
-                    f"schema = {version!r} is not supported; this invrecon reads schema = {SCHEMA_VERSION}"
+                    f"schema = {_shown(version)} is not supported; this invrecon reads "
+                    f"schema = {SCHEMA_VERSION}"
                 )
         return data
 
@@ -78,6 +96,12 @@ class Case(Strict):
         raise KeyError(f"no vehicle with id {vehicle_id!r}; the case has {known}")
 
 
+def _shown(value: Any) -> str:
+    """``repr(value)``, cut to :data:`MAX_SHOWN` characters."""
+    text = repr(value)
+    return text if len(text) <= MAX_SHOWN else text[: MAX_SHOWN - 3] + "..."
+
+
 def _dotted(location: tuple[Any, ...]) -> str:
     text = ""
     for part in location:
@@ -92,22 +116,49 @@ def _field_message(error: dict[str, Any]) -> str:
     location = _dotted(tuple(p for p in error["loc"] if p not in ("function-after",)))
     message = error["msg"].removeprefix("Value error, ")
     if error["type"] == "extra_forbidden":
-        return f"{location}: unknown key (value {error['input']!r}); check its spelling"
+        return f"{location}: unknown key (value {_shown(error['input'])}); check its spelling"
     if error["type"] == "missing":
         return f"{location}: required field is missing"
     value = error.get("input")
     if isinstance(value, dict):
         return f"{location}: {message}"
-    return f"{location} = {value!r}: {message}"
+    return f"{location} = {_shown(value)}: {message}"
 
 
 def parse_case(data: dict[str, Any], source: str = "<case>") -> Case:
-    """Validate a case already read from TOML; raise :class:`CaseError` listing every problem."""
+    """Validate a case already read from TOML; raise :class:`CaseError` listing every problem.
+
+    Tables and arrays nested deeper than :data:`MAX_NESTING` are refused before the schema looks.
+    """
+    location = _too_deep(data)
+    if location is not None:
+        raise CaseError(
+            [
+                f"{source}: {_dotted(location)}: tables and arrays nest deeper than {MAX_NESTING} "
+                "levels here; a case file nests at most that deep (the schema needs 6)"
+            ]
+        )
     try:
         return Case.model_validate(data)
     except ValidationError as err:
         messages = [f"{source}: {_field_message(e)}" for e in err.errors()]
         raise CaseError(messages) from None
+
+
+def _too_deep(data: dict[str, Any]) -> tuple[Any, ...] | None:
+    """The location of a table or array nested deeper than :data:`MAX_NESTING`, or None.
+
+    Walks the parsed file with a stack, not by recursion, so that any depth is safe to check.
+    """
+    stack: list[tuple[Any, tuple[Any, ...]]] = [(data, ())]
+    while stack:
+        value, location = stack.pop()
+        if isinstance(value, dict | list):
+            if len(location) == MAX_NESTING:
+                return location
+            items = value.items() if isinstance(value, dict) else enumerate(value)
+            stack.extend((child, (*location, key)) for key, child in items)
+    return None
 
 
 def load_case(path: str | Path) -> Case:
@@ -116,16 +167,33 @@ def load_case(path: str | Path) -> Case:
     Raises
     ------
     CaseError
-        When the file is missing, is not TOML, or breaks the schema; each message names the file and
-        the dotted field (``vehicles[0].tires.cornering_stiffness``), the value and the rule.
+        When the file is missing, larger than :data:`MAX_FILE_SIZE`, not UTF-8, not TOML, nested
+        deeper than :data:`MAX_NESTING`, or breaks the schema; each message names the file and the
+        dotted field (``vehicles[0].tires.cornering_stiffness``), the value and the rule.
     """
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        with path.open("rb") as file:
+            raw = file.read(MAX_FILE_SIZE + 1)
     except OSError as err:
         raise CaseError([f"{path}: cannot be read ({err.strerror or err})"]) from None
+    if len(raw) > MAX_FILE_SIZE:
+        raise CaseError([f"{path}: is larger than {MAX_FILE_SIZE >> 20} MiB, the most a case file may be"])
+    try:
+        text = decode_utf8(raw)
+    except ValueError as err:
+        raise CaseError([f"{path}: {err}; TOML files are UTF-8"]) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise CaseError([f"{path}: not valid TOML: {err}"]) from None
+    except RecursionError:
+        raise CaseError(
+            [
+                f"{path}: arrays or inline tables nest too deep to read; a case file nests at "
+                f"most {MAX_NESTING} deep"
+            ]
+        ) from None
+    except ValueError as err:
+        raise CaseError([f"{path}: a value cannot be read as TOML: {err}"]) from None
     return parse_case(data, str(path))

@@ -5,33 +5,60 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from annotated_types import Gt, Le
-from pydantic import Field
+from pydantic import Field, model_validator
 
-from invrecon.case._base import AngularVelocity, Density, Length, Speed, Strict, Time
-from invrecon.units import to_si
+from invrecon.case._base import Position, Strict, bounded
+from invrecon.units import DEGREE, MPH
+from invrecon.validation import (
+    AIR_DENSITY_RANGE,
+    MAX_FRICTION,
+    MAX_SIMULATION_TIME,
+    MAX_STOP_SPEED,
+    MAX_STOP_YAW_RATE,
+    MAX_ZONE_MULTIPLIER,
+    STEP_RANGE,
+    validate_step_count,
+)
+
+_Friction = bounded("dimensionless", 0.0, MAX_FRICTION, above=True)
+_Multiplier = bounded("dimensionless", 0.0, MAX_ZONE_MULTIPLIER, above=True)
+_AirDensity = bounded("density", *AIR_DENSITY_RANGE)
+_Step = bounded("time", *STEP_RANGE)
+_MaxTime = bounded("time", 0.0, MAX_SIMULATION_TIME, above=True)
+_StopSpeed = bounded("speed", 0.0, MAX_STOP_SPEED, above=True)
+_StopYawRate = bounded("angular_velocity", 0.0, MAX_STOP_YAW_RATE, above=True)
 
 
 class FrictionZoneSpec(Strict):
     """A polygon of the road where the tire-road friction is multiplied by ``multiplier``."""
 
     name: str = ""
-    polygon: Annotated[list[tuple[Length, Length]], Field(min_length=3)]
-    multiplier: Annotated[float, Gt(0.0), Le(3.0)]
+    polygon: Annotated[list[tuple[Position, Position]], Field(min_length=3)]
+    multiplier: _Multiplier
 
 
 class SceneSpec(Strict):
     """The scene: tire-road friction, friction zones and air density."""
 
-    friction: Annotated[float, Gt(0.0), Le(2.0)]
+    friction: _Friction
     friction_zones: list[FrictionZoneSpec] = []
-    air_density: Annotated[Density, Gt(0.0)] = 1.204
+    air_density: _AirDensity = 1.204
 
 
 class SimulationSpec(Strict):
-    """Settings of the trajectory simulation; EDSMAC4's stop criteria by default."""
+    """Settings of the trajectory simulation; EDSMAC4's stop criteria by default.
 
-    dt: Annotated[Time, Gt(0.0), Le(0.05)] | None = None
-    max_time: Annotated[Time, Gt(0.0), Le(120.0)] = 12.0
-    stop_speed: Annotated[Speed, Gt(0.0)] = to_si("0.25 mph", "speed")
-    stop_yaw_rate: Annotated[AngularVelocity, Gt(0.0)] = to_si("5 deg/s", "angular_velocity")
+    With ``dt`` given, ``max_time / dt`` is at most :data:`invrecon.validation.MAX_SIMULATION_STEPS`
+    (the default step, 10 ms, makes at most 12,000).
+    """
+
+    dt: _Step | None = None
+    max_time: _MaxTime = 12.0
+    stop_speed: _StopSpeed = 0.25 * MPH
+    stop_yaw_rate: _StopYawRate = 5.0 * DEGREE
+
+    @model_validator(mode="after")
+    def _bounded_steps(self) -> SimulationSpec:
+        if self.dt is not None:
+            validate_step_count(self.dt, self.max_time)
+        return self

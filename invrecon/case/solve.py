@@ -13,13 +13,17 @@ from __future__ import annotations
 import re
 from typing import Annotated, Literal
 
-from annotated_types import Ge, Gt, Le
+from annotated_types import Ge, Le
 from pydantic import Field, field_validator, model_validator
 
-from invrecon.case._base import Length, Speed, Strict
-from invrecon.units import to_si
+from invrecon.case._base import Position, PositiveSpeed, Strict, Velocity, bounded
+from invrecon.units import MPH
 
-_PositiveSpeed = Annotated[Speed, Gt(0.0)]
+_PriorNumber = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+_PriorValue = _PriorNumber | str | None
+_SigmaLog = bounded("dimensionless", 0.0, 3.0, above=True)
+_CrushEnergySd = bounded("dimensionless", 0.0, 2.0, above=True)
+_Count = Annotated[int, Field(strict=True)]
 
 UNKNOWN_KINDS = {
     "speed": "each vehicle's speed along its approach direction just before the impact [m/s]",
@@ -64,15 +68,15 @@ class PriorSpec(Strict):
     Give ``mean`` and ``sd`` (normal), or ``median`` and ``sigma_log`` (log-normal), or neither
     (flat between the bounds). Values are SI (or strings with units of the unknown's kind, read by
     the problem builder). ``lower`` and ``upper`` bound the search; ``source`` says where the prior
-    comes from.
+    comes from. Numbers are finite; ``sigma_log`` is in (0, 3].
     """
 
-    mean: float | str | None = None
-    sd: float | str | None = None
-    median: float | str | None = None
-    sigma_log: Annotated[float, Gt(0.0)] | None = None
-    lower: float | str | None = None
-    upper: float | str | None = None
+    mean: _PriorValue = None
+    sd: _PriorValue = None
+    median: _PriorValue = None
+    sigma_log: _SigmaLog | None = None
+    lower: _PriorValue = None
+    upper: _PriorValue = None
     source: str = "given in the case file"
 
     @model_validator(mode="after")
@@ -92,9 +96,9 @@ class SolveVehicleSpec(Strict):
     """Where one vehicle's CG was at impact (its heading is ``[impact]``'s), and its speed bounds."""
 
     id: str
-    x: Length = 0.0
-    y: Length = 0.0
-    speed_bounds: tuple[_PositiveSpeed, _PositiveSpeed] = (to_si("1 mph", "speed"), to_si("150 mph", "speed"))
+    x: Position = 0.0
+    y: Position = 0.0
+    speed_bounds: tuple[PositiveSpeed, PositiveSpeed] = (1.0 * MPH, 150.0 * MPH)
 
     @field_validator("speed_bounds")
     @classmethod
@@ -115,10 +119,10 @@ class SolveSection(Strict):
     vehicles: Annotated[list[SolveVehicleSpec], Field(min_length=2, max_length=2)]
     priors: dict[str, PriorSpec] = {}
     surface: str | None = None
-    crush_energy_sd: Annotated[float, Gt(0.0), Le(2.0)] = 0.15
-    starts: Annotated[int, Ge(1), Le(64)] = 2
-    max_iterations: Annotated[int, Ge(5), Le(1000)] = 60
-    truth: dict[str, float | str] = {}
+    crush_energy_sd: _CrushEnergySd = 0.15
+    starts: Annotated[_Count, Ge(1), Le(64)] = 2
+    max_iterations: Annotated[_Count, Ge(5), Le(1000)] = 60
+    truth: dict[str, _PriorNumber | str] = {}
 
     @field_validator("unknowns")
     @classmethod
@@ -161,10 +165,10 @@ class EdrRecord(Strict):
     """
 
     vehicle: str
-    speed: Speed | None = None
-    speed_sd: _PositiveSpeed = to_si("1.5 mph", "speed")
-    delta_v: Speed | None = None
-    delta_v_sd: _PositiveSpeed = to_si("2 mph", "speed")
+    speed: Velocity | None = None
+    speed_sd: PositiveSpeed = 1.5 * MPH
+    delta_v: Velocity | None = None
+    delta_v_sd: PositiveSpeed = 2.0 * MPH
     delta_v_component: Literal["longitudinal", "magnitude"] = "longitudinal"
     source: str = ""
 

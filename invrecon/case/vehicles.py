@@ -10,38 +10,63 @@ from __future__ import annotations
 import math
 from typing import Annotated, Literal
 
-from annotated_types import Ge, Gt, Le
 from pydantic import Field, model_validator
 
 from invrecon.case._base import (
-    Angle,
-    AngularVelocity,
-    Area,
-    CorneringStiffness,
-    Force,
     Fraction,
-    Length,
-    Mass,
-    Speed,
+    Heading,
+    OnVehicle,
+    Position,
     Strict,
-    Time,
-    YawInertia,
+    Velocity,
+    YawRate,
+    bounded,
 )
 from invrecon.case.crush import CrushEvidence
 from invrecon.units import STANDARD_GRAVITY
+from invrecon.validation import (
+    MAX_AERODYNAMIC_AREA,
+    MAX_ANGLE_SD,
+    MAX_CG_HEIGHT,
+    MAX_DRAG_COEFFICIENT,
+    MAX_FRICTION,
+    MAX_POSITION_SD,
+    MAX_SIMULATION_TIME,
+    MAX_STEER,
+    MAX_TIRE_STIFFNESS,
+    MAX_VEHICLE_LENGTH,
+    MAX_VEHICLE_MASS,
+    MAX_VEHICLE_WIDTH,
+    MAX_YAW_INERTIA,
+    MIN_VEHICLE_DIMENSION,
+    MIN_VEHICLE_MASS,
+    MIN_YAW_INERTIA,
+)
 
-PositiveLength = Annotated[Length, Gt(0.0)]
-NonNegativeLength = Annotated[Length, Ge(0.0)]
-StandardDeviationLength = Annotated[Length, Gt(0.0)]
-StandardDeviationAngle = Annotated[Angle, Gt(0.0)]
+_Mass = bounded("mass", MIN_VEHICLE_MASS, MAX_VEHICLE_MASS)
+_Weight = bounded("force", MIN_VEHICLE_MASS * STANDARD_GRAVITY, MAX_VEHICLE_MASS * STANDARD_GRAVITY)
+_YawInertia = bounded("yaw_inertia", MIN_YAW_INERTIA, MAX_YAW_INERTIA)
+_Dimension = bounded("length", MIN_VEHICLE_DIMENSION, MAX_VEHICLE_LENGTH)
+_Across = bounded("length", MIN_VEHICLE_DIMENSION, MAX_VEHICLE_WIDTH)
+_CgHeight = bounded("length", 0.0, MAX_CG_HEIGHT)
+_CorneringStiffness = bounded("cornering_stiffness", 0.0, MAX_TIRE_STIFFNESS, above=True)
+_LongitudinalStiffness = bounded("force", 0.0, MAX_TIRE_STIFFNESS, above=True)
+_FrictionMultiplier = bounded("dimensionless", 0.0, MAX_FRICTION, above=True)
+_Slip = bounded("dimensionless", 0.0, 0.99)
+_Steer = bounded("angle", -MAX_STEER, MAX_STEER)
+_DragCoefficient = bounded("dimensionless", 0.0, MAX_DRAG_COEFFICIENT)
+_AerodynamicArea = bounded("area", 0.0, MAX_AERODYNAMIC_AREA)
+_PositionSd = bounded("length", 0.0, MAX_POSITION_SD, above=True)
+_HeadingSd = bounded("angle", 0.0, MAX_ANGLE_SD, above=True)
+_Time = bounded("time", 0.0, MAX_SIMULATION_TIME)
 
 
 class TireSpec(Strict):
     """Tire properties, the same on all four wheels."""
 
-    cornering_stiffness: Annotated[CorneringStiffness, Gt(0.0)]
-    longitudinal_stiffness: Annotated[Force, Gt(0.0)]
-    friction_multiplier: Annotated[float, Gt(0.0), Le(2.0)] = 1.0
+    cornering_stiffness: _CorneringStiffness
+    longitudinal_stiffness: _LongitudinalStiffness
+    friction_multiplier: _FrictionMultiplier = 1.0
 
 
 class WheelSpec(Strict):
@@ -54,8 +79,8 @@ class WheelSpec(Strict):
 
     condition: Literal["rolling", "braked", "locked"] = "rolling"
     drag: Fraction = 0.0
-    slip: Annotated[float, Ge(0.0), Le(0.99)] = 0.0
-    steer: Angle = 0.0
+    slip: _Slip = 0.0
+    steer: _Steer = 0.0
 
     @model_validator(mode="after")
     def _slip_only_when_braked(self) -> WheelSpec:
@@ -79,43 +104,43 @@ class WheelsSpec(Strict):
 class AerodynamicsSpec(Strict):
     """Aerodynamic drag as in SAE 2020-01-0639: frontal and side drag, side force behind the CG."""
 
-    frontal_drag_coefficient: Annotated[float, Ge(0.0)]
-    frontal_area: Annotated[Area, Ge(0.0)]
-    side_drag_coefficient: Annotated[float, Ge(0.0)]
-    side_area: Annotated[Area, Ge(0.0)]
-    side_force_arm: Length = 0.0
+    frontal_drag_coefficient: _DragCoefficient
+    frontal_area: _AerodynamicArea
+    side_drag_coefficient: _DragCoefficient
+    side_area: _AerodynamicArea
+    side_force_arm: OnVehicle = 0.0
 
 
 class SeparationSpec(Strict):
     """The vehicle's state at separation: CG position, heading, local velocities, yaw rate."""
 
-    x: Length = 0.0
-    y: Length = 0.0
-    heading: Angle = 0.0
-    forward_velocity: Speed
-    lateral_velocity: Speed = 0.0
-    yaw_rate: AngularVelocity = 0.0
+    x: Position = 0.0
+    y: Position = 0.0
+    heading: Heading = 0.0
+    forward_velocity: Velocity
+    lateral_velocity: Velocity = 0.0
+    yaw_rate: YawRate = 0.0
 
 
 class RestSpec(Strict):
     """The measured rest position and heading of the CG, with standard deviations."""
 
-    x: Length
-    y: Length
-    heading: Angle
-    x_sd: StandardDeviationLength = 0.15
-    y_sd: StandardDeviationLength = 0.15
-    heading_sd: StandardDeviationAngle = math.radians(2.0)
+    x: Position
+    y: Position
+    heading: Heading
+    x_sd: _PositionSd = 0.15
+    y_sd: _PositionSd = 0.15
+    heading_sd: _HeadingSd = math.radians(2.0)
 
 
 class PublishedRestSpec(Strict):
     """A rest position published by another program for the same run, kept for comparison."""
 
     source: str
-    x: Length
-    y: Length
-    heading: Angle | None = None
-    time: Time | None = None
+    x: Position
+    y: Position
+    heading: Heading | None = None
+    time: _Time | None = None
     note: str = ""
 
 
@@ -124,18 +149,18 @@ class VehicleSpec(Strict):
 
     id: Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]+$")]
     name: str = ""
-    mass: Annotated[Mass, Gt(0.0)] | None = None
-    weight: Annotated[Force, Gt(0.0)] | None = None
-    yaw_inertia: Annotated[YawInertia, Gt(0.0)]
-    cg_to_front_axle: PositiveLength
-    cg_to_rear_axle: PositiveLength
-    track: PositiveLength | None = None
-    front_track: PositiveLength | None = None
-    rear_track: PositiveLength | None = None
-    cg_height: NonNegativeLength
-    length: PositiveLength
-    width: PositiveLength
-    cg_to_front: PositiveLength
+    mass: _Mass | None = None
+    weight: _Weight | None = None
+    yaw_inertia: _YawInertia
+    cg_to_front_axle: _Dimension
+    cg_to_rear_axle: _Dimension
+    track: _Across | None = None
+    front_track: _Across | None = None
+    rear_track: _Across | None = None
+    cg_height: _CgHeight
+    length: _Dimension
+    width: _Across
+    cg_to_front: _Dimension
     roll_couple_distribution: Fraction = 0.5
     tires: TireSpec
     wheels: WheelsSpec = WheelsSpec()

@@ -13,12 +13,20 @@ import os
 
 import typer
 
+from invrecon.cli.batch import batch
 from invrecon.cli.crush import crush
+from invrecon.cli.doe import doe
 from invrecon.cli.fit_crush import fit_crush
 from invrecon.cli.impact import impact
+from invrecon.cli.report import report
+from invrecon.cli.roadside import roadside_app
+from invrecon.cli.score import score
+from invrecon.cli.severity import severity
 from invrecon.cli.simulate import simulate
 from invrecon.cli.solve import solve
 from invrecon.cli.spin2 import spin2
+from invrecon.cli.sweep import sweep
+from invrecon.cli.synth import synth
 from invrecon.config import compilation_cache_dir, compilation_cache_environment
 
 app = typer.Typer(
@@ -34,6 +42,14 @@ app.command("impact")(impact)
 app.command("crush")(crush)
 app.command("fit-crush")(fit_crush)
 app.command("solve")(solve)
+app.command("report")(report)
+app.command("batch")(batch)
+app.command("synth")(synth)
+app.command("score")(score)
+app.command("doe")(doe)
+app.command("sweep")(sweep)
+app.command("severity")(severity)
+app.add_typer(roadside_app, name="roadside")
 
 
 def main() -> None:

@@ -59,3 +59,21 @@ def finite(value: float) -> float:
     if not math.isfinite(value):
         raise fail(f"the model returned a non-finite value ({value})", EXIT_NOT_CONVERGED)
     return value
+
+
+UnitsOption = Annotated[
+    str,
+    typer.Option(
+        "--units", help="Units of tables and figures: us (ft, mph, lb) or si (m, km/h, kg); JSON is SI."
+    ),
+]
+
+
+def read_units(name: str):
+    """The :class:`invrecon.report.units.UnitSystem` that ``--units`` names, or exit 2 naming it."""
+    from invrecon.report.units import unit_system
+
+    try:
+        return unit_system(name)
+    except ValueError as err:
+        raise fail(str(err)) from None

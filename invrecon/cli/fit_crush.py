@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import math
 from pathlib import Path
 from typing import Annotated
 
@@ -45,25 +46,31 @@ def fit_crush(
     """Fit crush coefficients (b0, b1, A, B, G) to full-width rigid-barrier tests."""
     from invrecon.data import nhtsa
 
-    forced_b0 = _forced_intercept(intercept, b0)
+    forced_b0 = _checked_options(intercept, b0, restitution)
     try:
         data = nhtsa.read_barrier_tests(tests)
         test_weights = _read_weights(tests, weights, data) if weights else None
     except nhtsa.BarrierTestError as err:
         raise fail(str(err)) from None
+    if not data.tests:
+        raise fail(f"{tests}: no usable test: {_rejections(data.rejected) or 'the file has no data rows'}")
     groups = nhtsa.group_tests(data.tests)
     if vehicle is not None:
         groups = nhtsa.select_groups(groups, vehicle)
         if not groups:
-            raise fail(f"--vehicle {vehicle!r}: no group of usable tests matches")
+            raise fail(_no_group_message(vehicle, data.rejected))
     options = {"intercept": intercept, "b0": forced_b0, "restitution": restitution}
     fits, skipped = _fit_groups(
         groups, test_weights, options, single=vehicle is not None and len(groups) == 1
     )
+    if not fits:
+        reasons = "; ".join(s["reason"] for s in skipped[:SHOWN_REASONS])
+        more = f"; and {len(skipped) - SHOWN_REASONS} more" if len(skipped) > SHOWN_REASONS else ""
+        raise fail(f"{tests}: no group of tests could be fitted: {reasons}{more}")
     for fit in fits:
         for warning in fit.warnings:
             warn(warning)
-    if plot is not None and fits:
+    if plot is not None:
         from invrecon.report.crush_fit import plot_crush_fits
 
         plot_crush_fits(fits, plot)
@@ -72,20 +79,59 @@ def fit_crush(
         return
     stderr.print(f"{len(data.rejected)} rows rejected (see --json for the reasons)", markup=False)
     stdout.print(_table(fits, f"Crush coefficients ({intercept} intercept): {tests.name}"))
-    if plot is not None and fits:
+    if plot is not None:
         stdout.print(f"plot written to {plot}")
 
 
-def _forced_intercept(intercept: str, b0: str) -> float:
-    """The ``--b0`` speed [m/s], after checking ``--intercept``."""
+SHOWN_REASONS = 5
+"""The most rejected rows or skipped groups whose reasons an error message lists."""
+
+
+def _checked_options(intercept: str, b0: str, restitution: float) -> float:
+    """The ``--b0`` speed [m/s], after checking it, ``--intercept`` and ``--restitution`` (before
+    any file is read, so that a bad option is an error whatever the file holds)."""
     from invrecon.units import UnitError, to_si
+    from invrecon.validation import validate_forced_intercept, validate_restitution
 
     if intercept not in ("free", "forced"):
         raise fail(f"--intercept {intercept!r}: choose free or forced")
     try:
-        return to_si(b0, "speed")
-    except UnitError as err:
+        speed = to_si(b0, "speed")
+        validate_forced_intercept(speed)
+    except (UnitError, ValueError) as err:
         raise fail(f"--b0 = {b0!r}: {err}") from None
+    try:
+        validate_restitution(restitution)
+    except ValueError as err:
+        raise fail(f"--restitution = {restitution}: {err}") from None
+    return speed
+
+
+def _reason(row) -> str:
+    """Where a rejected row is and why it was rejected."""
+    test = "" if row.test_no is None else f" (test {row.test_no})"
+    return f"line {row.line}{test}: {row.reason}"
+
+
+def _rejections(rejected) -> str:
+    """The reasons of the first rejected rows ("" when none was rejected)."""
+    if not rejected:
+        return ""
+    more = f"; and {len(rejected) - SHOWN_REASONS} more" if len(rejected) > SHOWN_REASONS else ""
+    reasons = "; ".join(_reason(r) for r in rejected[:SHOWN_REASONS])
+    return f"all {len(rejected)} rows were rejected: {reasons}{more}"
+
+
+def _no_group_message(vehicle: str, rejected) -> str:
+    """Why ``--vehicle`` matches no group: no row names it, or every row that does was rejected."""
+    words = vehicle.upper().split()
+    matching = [r for r in rejected if all(w in r.vehicle.split() for w in words)]
+    if not matching:
+        return f"--vehicle {vehicle!r}: no group of usable tests matches, and no row names it"
+    names = ", ".join(sorted({r.vehicle for r in matching}))
+    reasons = "; ".join(_reason(r) for r in matching)
+    count = f"{len(matching)} row(s) of {names}"
+    return f"--vehicle {vehicle!r}: {count} match, but every one was rejected: {reasons}"
 
 
 def _fit_groups(groups, test_weights, options: dict, single: bool):
@@ -112,7 +158,10 @@ def _payload(fits, skipped, data) -> dict:
     return {
         "fits": [fit_to_json(f) for f in fits],
         "skipped": skipped,
-        "rejected_rows": [{"test_no": r.test_no, "line": r.line, "reason": r.reason} for r in data.rejected],
+        "rejected_rows": [
+            {"test_no": r.test_no, "line": r.line, "vehicle": r.vehicle, "reason": r.reason}
+            for r in data.rejected
+        ],
     }
 
 
@@ -141,24 +190,39 @@ def _table(fits, title: str) -> Table:
     return table
 
 
-def _read_weights(path: Path, column: str, data) -> dict[int, float]:
-    """The relative weight of each usable test from the CSV column ``column`` (blank: 1)."""
+def _weight(column: str, number: str, text: str) -> float:
+    """One test's relative weight: blank is 1; else a finite number >= 0."""
     from invrecon.data.nhtsa import BarrierTestError
 
-    lines = [line for line in path.read_text(encoding="utf-8").splitlines() if line[:1] != "#"]
+    try:
+        value = float(text) if text else 1.0
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value >= 0):
+        raise BarrierTestError(
+            f"--weights {column!r}: test {number} has {text!r}; a weight is a finite number >= 0"
+        )
+    return value
+
+
+def _read_weights(path: Path, column: str, data) -> dict[int, float]:
+    """The relative weight of each usable test from the CSV column ``column`` (blank: 1)."""
+    from invrecon.data.nhtsa import BarrierTestError, read_lines
+
+    lines = [line for line in read_lines(path) if line[:1] != "#"]
     reader = csv.DictReader(lines)
-    if column not in (reader.fieldnames or []):
-        raise BarrierTestError(f"--weights {column!r}: the file has no such column")
     weights = {}
-    for row in reader:
-        number = (row.get("test_no") or "").strip()
-        if not number.isdigit():
-            continue
-        text = (row.get(column) or "").strip()
-        try:
-            weights[int(number)] = float(text) if text else 1.0
-        except ValueError:
-            raise BarrierTestError(f"--weights {column!r}: test {number} has {text!r}") from None
+    try:
+        if column not in (reader.fieldnames or []):
+            raise BarrierTestError(f"--weights {column!r}: the file has no such column")
+        for row in reader:
+            number = (row.get("test_no") or "").strip()
+            if not number.isdigit():
+                continue
+            text = (row.get(column) or "").strip()
+            weights[int(number)] = _weight(column, number, text)
+    except csv.Error as err:
+        raise BarrierTestError(f"--weights {column!r}: {path} is not CSV ({err})") from None
     missing = [t.test_no for t in data.tests if t.test_no not in weights]
     if missing:
         raise BarrierTestError(f"--weights {column!r}: needs a test_no column ({missing[0]} missing)")

@@ -9,8 +9,17 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from invrecon.cli._common import CaseArgument, JsonOption, fail, finite, print_json, read_case, stdout
-from invrecon.units import MPH, POUND_FORCE
+from invrecon.cli._common import (
+    CaseArgument,
+    JsonOption,
+    UnitsOption,
+    fail,
+    finite,
+    print_json,
+    read_case,
+    read_units,
+    stdout,
+)
 
 ImpactPlotOption = Annotated[
     Path | None,
@@ -18,11 +27,17 @@ ImpactPlotOption = Annotated[
 ]
 
 
-def impact(case: CaseArgument, json_output: JsonOption = False, plot: ImpactPlotOption = None) -> None:
+def impact(
+    case: CaseArgument,
+    json_output: JsonOption = False,
+    plot: ImpactPlotOption = None,
+    units: UnitsOption = "us",
+) -> None:
     """Planar impact mechanics (Brach): impulse, post-impact velocities, delta-V, PDOF, energy."""
     from invrecon.models.impact import check_physical_impulse, planar_impact
     from invrecon.workflows.impact import planar_impact_inputs
 
+    system = read_units(units)
     spec = read_case(case)
     try:
         vehicle1, vehicle2, keywords = planar_impact_inputs(spec)
@@ -55,43 +70,43 @@ def impact(case: CaseArgument, json_output: JsonOption = False, plot: ImpactPlot
     if plot is not None:
         from invrecon.report.impact_diagram import plot_impact
 
-        plot_impact(spec, (vehicle1, vehicle2), keywords["crush_plane_angle"], result, plot)
+        plot_impact(spec, (vehicle1, vehicle2), keywords["crush_plane_angle"], result, plot, system)
     if json_output:
         print_json(payload)
         return
     table = Table(title=f"Planar impact: {spec.name or case.name}")
+    speed, rate, angle = system.label("speed"), system.label("angular_velocity"), system.label("angle")
     columns = (
         "vehicle",
-        "speed after (mph)",
-        "yaw rate after (deg/s)",
-        "delta-V (mph)",
-        "long, lat (mph)",
-        "PDOF (deg)",
+        f"speed after ({speed})",
+        f"yaw rate after ({rate})",
+        f"delta-V ({speed})",
+        f"long, lat ({speed})",
+        f"PDOF ({angle})",
         "clock",
     )
     for column in columns:
         table.add_column(column, justify="right")
     for i, vehicle_id in enumerate(ids):
-        speed = math.hypot(*(float(v) for v in result.post_velocity[i]))
-        long, lat = (float(x) / MPH for x in result.delta_v_components[i])
+        long, lat = (system.number("speed", float(x), 2) for x in result.delta_v_components[i])
         table.add_row(
             vehicle_id,
-            f"{speed / MPH:.1f}",
-            f"{math.degrees(result.post_yaw_rate[i]):.2f}",
-            f"{float(result.delta_v[i]) / MPH:.1f}",
-            f"{long:.2f}, {lat:.2f}",
-            f"{math.degrees(result.pdof[i]):.1f}",
+            system.number("speed", math.hypot(*(float(v) for v in result.post_velocity[i]))),
+            system.number("angular_velocity", float(result.post_yaw_rate[i]), 2),
+            system.number("speed", float(result.delta_v[i])),
+            f"{long}, {lat}",
+            system.number("angle", float(result.pdof[i])),
             f"{int(result.clock[i])}",
         )
     stdout.print(table)
-    pn, pt = (float(p) / POUND_FORCE for p in result.impulse)
+    pn, pt = (f"{system.value('impulse', float(p)):.1f} {system.label('impulse')}" for p in result.impulse)
     loss = float(result.energy_loss)
     before = float(result.kinetic_energy[0])
     stdout.print(
-        f"impulse (n, t) {pn:.1f}, {pt:.1f} lb*s; mu {float(result.impulse_ratio):.3f} "
-        f"(mu0 {float(result.critical_impulse_ratio):.3f}); energy lost {loss / 1e3:.2f} kJ "
-        f"({100 * loss / before:.1f} %): normal {float(result.energy_loss_normal) / 1e3:.2f} kJ, "
-        f"tangential {float(result.energy_loss_tangential) / 1e3:.2f} kJ"
+        f"impulse (n, t) {pn}, {pt}; mu {float(result.impulse_ratio):.3f} "
+        f"(mu0 {float(result.critical_impulse_ratio):.3f}); energy lost {system.text('energy', loss)} "
+        f"({100 * loss / before:.1f} %): normal {system.text('energy', float(result.energy_loss_normal))}, "
+        f"tangential {system.text('energy', float(result.energy_loss_tangential))}"
     )
     if plot is not None:
         stdout.print(f"impact diagram written to {plot}")

@@ -12,13 +12,16 @@ from invrecon.cli._common import (
     CaseArgument,
     JsonOption,
     PlotOption,
+    UnitsOption,
     fail,
     finite,
     print_json,
     read_case,
+    read_units,
     stdout,
 )
 from invrecon.units import FOOT
+from invrecon.validation import STEP_RANGE, validate_range, validate_step_count
 
 
 def simulate(
@@ -29,13 +32,22 @@ def simulate(
         float | None,
         typer.Option("--dt", help="Integration step [s]; overrides the case and the default."),
     ] = None,
+    units: UnitsOption = "us",
 ) -> None:
     """Simulate each vehicle from separation to rest (planar 3-DOF, four tires)."""
     from invrecon.workflows.spin_out import simulate_case
 
+    system = read_units(units)
     spec = read_case(case)
-    if dt is not None and not 0.0 < dt <= 0.05:
-        raise fail(f"--dt = {dt}: the step must be in (0, 0.05] s")
+    if dt is not None:
+        try:
+            validate_range(dt, *STEP_RANGE, unit="s")
+        except ValueError as err:
+            raise fail(f"--dt = {dt}: {err}") from None
+        try:
+            validate_step_count(dt, spec.simulation.max_time)
+        except ValueError as err:
+            raise fail(f"--dt and simulation.max_time: {err}") from None
     try:
         runs = simulate_case(spec, dt=dt, history=plot is not None)
     except ValueError as err:
@@ -63,22 +75,23 @@ def simulate(
     if plot is not None:
         from invrecon.report.diagram import plot_trajectories
 
-        plot_trajectories(spec, runs, plot)
+        plot_trajectories(spec, runs, plot, system)
     if json_output:
         print_json(payload)
         return
     table = Table(title=f"Rest positions: {spec.name or case.name}")
-    for column in ("vehicle", "x (ft)", "y (ft)", "heading (deg)", "time (s)", "to evidence (ft)"):
+    length, angle = system.label("length"), system.label("angle")
+    for column in ("vehicle", f"x ({length})", f"y ({length})", f"heading ({angle})", "time (s)"):
         table.add_column(column, justify="right")
+    table.add_column(f"to evidence ({length})", justify="right")
     for run in runs:
-        miss = f"{run.evidence_miss / FOOT:.2f}" if run.has_evidence else "-"
         table.add_row(
             run.vehicle_id,
-            f"{run.rest_x / FOOT:.2f}",
-            f"{run.rest_y / FOOT:.2f}",
-            f"{math.degrees(run.rest_heading):.1f}",
+            system.number("length", run.rest_x),
+            system.number("length", run.rest_y),
+            system.number("angle", run.rest_heading),
             f"{run.rest_time:.3f}" + ("" if run.stopped else " (time limit)"),
-            miss,
+            system.number("length", run.evidence_miss) if run.has_evidence else "-",
         )
     stdout.print(table)
     if plot is not None:

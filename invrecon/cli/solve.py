@@ -1,8 +1,11 @@
-"""``invrecon solve CASE [--method optax|casadi|crash3] [--json] [--plot FILE]``."""
+"""``invrecon solve CASE [--method optax|casadi|crash3] [--json] [--plot FILE] [--report FILE]
+[--units us|si]``."""
 
 from __future__ import annotations
 
 import math
+import shlex
+from pathlib import Path
 from typing import Annotated
 
 import typer
@@ -13,19 +16,24 @@ from invrecon.cli._common import (
     CaseArgument,
     JsonOption,
     PlotOption,
+    UnitsOption,
     fail,
     print_json,
     read_case,
+    read_units,
     stdout,
     warn,
 )
-from invrecon.units import MPH
+from invrecon.cli._occupant import occupant_line, occupant_record
 
 MethodOption = Annotated[
     str,
     typer.Option(
         "--method",
-        help="optax (multi-start Levenberg-Marquardt), casadi (IPOPT, one start) or crash3 (closed form).",
+        help=(
+            "optax (one Adam step, then multi-start Levenberg-Marquardt), casadi (IPOPT, one start) "
+            "or crash3 (SPIN2, trajectory option, momentum)."
+        ),
     ),
 ]
 
@@ -45,6 +53,8 @@ def result_payload(result) -> dict:
             "ees_mps": v.ees.as_dict() if v.ees is not None else None,
             "separation_velocity_mps": list(v.separation_velocity),
             "separation_yaw_rate_deg_s": v.separation_yaw_rate * degrees,
+            "separation_speed_mps": v.separation.speed.as_dict() if v.separation is not None else None,
+            "occupant": occupant_record(v),
             "rest_fit": None
             if v.rest_predicted is None or v.rest_measured is None
             else {
@@ -84,12 +94,18 @@ def result_payload(result) -> dict:
     }
 
 
-def _mph(estimate) -> str:
+ReportOption = Annotated[
+    Path | None,
+    typer.Option("--report", help="Write the reconstruction report to this HTML file (docs/report.md)."),
+]
+
+
+def _speed(units, estimate) -> str:
     if estimate is None:
         return "-"
-    text = f"{estimate.value / MPH:.1f}"
+    text = units.number("speed", estimate.value)
     if estimate.lo is not None:
-        text += f" [{estimate.lo / MPH:.1f}, {estimate.hi / MPH:.1f}]"
+        text += f" [{units.number('speed', estimate.lo)}, {units.number('speed', estimate.hi)}]"
     return text
 
 
@@ -98,32 +114,71 @@ def solve(
     method: MethodOption = "optax",
     json_output: JsonOption = False,
     plot: PlotOption = None,
+    report: ReportOption = None,
+    units: UnitsOption = "us",
 ) -> None:
     """Reconstruct the impact speeds, delta-V and EES from the scene evidence, with 95 % intervals."""
+    from invrecon.cli.report import check_output, say_written, write_report_file
+
+    system = read_units(units)
+    if report is not None:
+        check_output(report, "--report")
     from invrecon.inverse import METHODS, build_problem, solve_problem
 
     if method not in METHODS:
         raise fail(f"--method = {method!r}: use one of {', '.join(METHODS)}")
     spec = read_case(case)
+    compiling = None
     try:
         problem = build_problem(spec)
+        if report is not None or plot is not None:
+            from invrecon.report.fit import compile_in_background
+
+            compiling = compile_in_background(problem)
         result = solve_problem(problem, method)
     except ValueError as err:
         raise fail(str(err)) from None
     if plot is not None:
         from invrecon.report.solve_diagram import plot_solution
 
-        plot_solution(problem, result, plot)
+        compiling.result()
+        plot_solution(problem, result, plot, system)
+    written = None
+    if report is not None:
+        command = [
+            "invrecon",
+            "solve",
+            str(case),
+            "--method",
+            method,
+            "--report",
+            str(report),
+            "--units",
+            units,
+        ]
+        written = write_report_file(problem, result, report, system, case, shlex.join(command), compiling)
     if json_output:
         print_json(result_payload(result))
     else:
         table = Table(title=f"Reconstruction ({result.method}): {spec.name or case.name}")
-        for column in ("vehicle", "impact speed (mph)", "delta-V (mph)", "PDOF (deg)", "clock", "EES (mph)"):
+        speed = system.label("speed")
+        columns = (
+            "vehicle",
+            f"impact speed ({speed})",
+            f"delta-V ({speed})",
+            "PDOF (deg)",
+            "clock",
+            f"EES ({speed})",
+        )
+        for column in columns:
             table.add_column(column, justify="right")
         for vid, v in result.vehicles.items():
             pdof = f"{math.degrees(v.pdof.value):.1f}"
-            table.add_row(vid, _mph(v.impact_speed), _mph(v.delta_v), pdof, str(v.clock), _mph(v.ees))
+            row = (_speed(system, v.impact_speed), _speed(system, v.delta_v), pdof, str(v.clock))
+            table.add_row(vid, *row, _speed(system, v.ees))
         stdout.print(table)
+        for vid, v in result.vehicles.items():
+            stdout.print(occupant_line(vid, v), highlight=False)
         unknowns = Table(title="Unknowns (SI, 95 % interval)")
         for column in ("unknown", "value", "95 % interval"):
             unknowns.add_column(column, justify="right")
@@ -132,11 +187,13 @@ def solve(
             unknowns.add_row(name, f"{e.value:.4g}", interval)
         stdout.print(unknowns)
         if result.crash3 is not None and method != "crash3":
-            speeds = ", ".join(f"{s / MPH:.1f}" for s in result.crash3.impact_speed)
-            stdout.print(f"crash3 first estimate ({result.crash3.method}): {speeds} mph")
+            speeds = ", ".join(system.number("speed", s) for s in result.crash3.impact_speed)
+            stdout.print(f"crash3 first estimate ({result.crash3.method}): {speeds} {system.label('speed')}")
         stdout.print(result.message, highlight=False)
         if plot is not None:
             stdout.print(f"scale diagram written to {plot}")
+        if written is not None:
+            say_written(report, *written)
     for warning in result.warnings:
         warn(warning)
     if not result.converged:

@@ -6,14 +6,24 @@ import math
 
 from rich.table import Table
 
-from invrecon.cli._common import CaseArgument, JsonOption, fail, finite, print_json, read_case, stdout
-from invrecon.units import FOOT, MPH
+from invrecon.cli._common import (
+    CaseArgument,
+    JsonOption,
+    UnitsOption,
+    fail,
+    finite,
+    print_json,
+    read_case,
+    read_units,
+    stdout,
+)
 
 
-def spin2(case: CaseArgument, json_output: JsonOption = False) -> None:
+def spin2(case: CaseArgument, json_output: JsonOption = False, units: UnitsOption = "us") -> None:
     """SPIN2 (Marquard) separation velocities from separation and rest positions."""
     from invrecon.workflows.spin_out import spin2_case
 
+    system = read_units(units)
     spec = read_case(case)
     try:
         results = spin2_case(spec)
@@ -36,15 +46,17 @@ def spin2(case: CaseArgument, json_output: JsonOption = False) -> None:
         print_json(payload)
         return
     table = Table(title=f"SPIN2 separation velocities: {spec.name or case.name}")
-    for column in ("vehicle", "speed (mph)", "u (ft/s)", "v (ft/s)", "yaw rate (deg/s)", "branch"):
+    speed, rate = system.label("speed"), system.label("angular_velocity")
+    columns = ("vehicle", f"speed ({speed})", f"u ({speed})", f"v ({speed})", f"yaw rate ({rate})")
+    for column in (*columns, "branch"):
         table.add_column(column, justify="right")
     for r in results:
         table.add_row(
             r.vehicle_id,
-            f"{r.speed / MPH:.1f}",
-            f"{r.forward_velocity / FOOT:.2f}",
-            f"{r.lateral_velocity / FOOT:.2f}",
-            f"{math.degrees(r.yaw_rate):.1f}",
+            system.number("speed", r.speed),
+            system.number("speed", r.forward_velocity, 2),
+            system.number("speed", r.lateral_velocity, 2),
+            system.number("angular_velocity", r.yaw_rate),
             r.branch,
         )
     stdout.print(table)

@@ -2,7 +2,9 @@
 
 - :mod:`invrecon.data.priors`: stiffness classes, friction, restitution and inertia priors
   (the files of ``priors/``, installed as ``invrecon.priors``);
-- :mod:`invrecon.data.nhtsa`: full-width rigid-barrier tests in the NHTSA export's columns.
+- :mod:`invrecon.data.nhtsa`: full-width rigid-barrier tests in the NHTSA export's columns;
+- :mod:`invrecon.data.pulse`: crash-pulse CSV files (a time column and acceleration columns, units in
+  the header).
 
-Both are plain Python (no JAX at import).
+All are plain Python (no JAX at import).
 """

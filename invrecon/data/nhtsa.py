@@ -16,7 +16,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from invrecon.units import KILOMETRE_PER_HOUR, MILLIMETRE
-from invrecon.validation import PROFILE_POINT_COUNTS
+from invrecon.validation import (
+    MAX_SPEED,
+    MAX_VEHICLE_MASS,
+    MAX_VEHICLE_WIDTH,
+    MIN_VEHICLE_MASS,
+    PROFILE_POINT_COUNTS,
+    decode_utf8,
+    validate_range,
+)
 
 MAX_CRUSH = 1.5
 """Largest residual crush accepted from a barrier test [m]; more is a recording error."""
@@ -75,11 +83,12 @@ class BarrierTest:
 
 @dataclass(frozen=True)
 class RejectedRow:
-    """A row not used, and why."""
+    """A row not used, and why; ``vehicle`` is its model year, make and model as far as given."""
 
     test_no: int | None
     line: int
     reason: str
+    vehicle: str = ""
 
 
 @dataclass
@@ -135,6 +144,11 @@ def _widths(row: dict[str, str]) -> tuple[float, list[str]]:
     damage_width = _number(row, "damage_width_mm")
     if vehicle_width is not None and vehicle_width <= 0:
         vehicle_width = None
+    if vehicle_width is not None and vehicle_width > MAX_VEHICLE_WIDTH / MILLIMETRE:
+        raise BarrierTestError(
+            f"vehicle_width_mm = {vehicle_width:g}: more than {MAX_VEHICLE_WIDTH * 1000:.0f} mm, "
+            "wider than any road vehicle"
+        )
     notes = []
     if damage_width is None or damage_width == 0:
         if vehicle_width is None:
@@ -168,6 +182,13 @@ class _Row:
     mass: float | None
     speed: float | None
     problem: str | None = None
+    repeated: bool = False
+
+    @property
+    def vehicle(self) -> str:
+        """Model year, make and model, as far as the row gives them."""
+        parts = (self.raw.get(c, "").strip() for c in ("model_year", "make", "model"))
+        return " ".join(p.upper() for p in parts if p)
 
 
 def read_barrier_tests(path: str | Path) -> TestSet:
@@ -180,27 +201,34 @@ def read_barrier_tests(path: str | Path) -> TestSet:
     or placeholder widths; a missing mass or speed). Repeated impacts on one vehicle (consecutive
     tests of the same make, model, year and mass within a day) carry cumulative crush: each later
     test's energy is the sum of the series so far (``energy_speed`` = root of the mass-weighted sum
-    of squared speeds), and a series with a missing test is cut at the gap.
+    of squared speeds), and a series with a missing test is cut at the gap. A row with fewer or more
+    fields than the header, a second copy of a row (same test_no, same values), every row of a
+    test_no given twice with different values, and a mass, speed or width outside the range of road
+    vehicles (:mod:`invrecon.validation`) are rejected too.
 
     Raises
     ------
     BarrierTestError
-        When the file cannot be read or lacks a required column.
+        When the file cannot be read, is not UTF-8 or not CSV, or lacks a required column.
     """
     path = Path(path)
-    try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except OSError as err:
-        raise BarrierTestError(f"{path}: cannot be read ({err.strerror or err})") from None
-    numbered = [(i + 1, line) for i, line in enumerate(lines) if line.strip() and line[0] != "#"]
+    numbered = [(i + 1, line) for i, line in enumerate(read_lines(path)) if line.strip() and line[0] != "#"]
     if not numbered:
         raise BarrierTestError(f"{path}: no header line and no data")
-    reader = csv.DictReader([line for _, line in numbered])
-    missing = [c for c in REQUIRED_COLUMNS if c not in (reader.fieldnames or [])]
-    if missing:
-        raise BarrierTestError(f"{path}: missing column(s) {', '.join(missing)}")
-    rows = [_parse_row(line, raw) for (line, _), raw in zip(numbered[1:], reader, strict=True)]
-    series = _find_series(rows)
+    reader = csv.DictReader(line for _, line in numbered)
+    rows = []
+    try:
+        header = reader.fieldnames or []
+        missing = [c for c in REQUIRED_COLUMNS if c not in header]
+        if missing:
+            raise BarrierTestError(f"{path}: missing column(s) {', '.join(missing)}")
+        for raw in reader:
+            rows.append(_parse_row(numbered[reader.line_num - 1][0], raw, header))
+    except csv.Error as err:
+        line = numbered[max(reader.line_num, 1) - 1][0]
+        raise BarrierTestError(f"{path}: line {line} is not CSV ({err})") from None
+    _mark_repeated_tests(rows)
+    series = _find_series([r for r in rows if not r.repeated])
     tests, rejected = [], []
     in_series = {id(r): s for s in series for r in s}
     for row in rows:
@@ -209,36 +237,105 @@ def read_barrier_tests(path: str | Path) -> TestSet:
                 raise BarrierTestError(row.problem)
             tests.append(_build_test(row, in_series.get(id(row))))
         except BarrierTestError as err:
-            rejected.append(RejectedRow(row.test_no, row.line, str(err)))
+            rejected.append(RejectedRow(row.test_no, row.line, str(err), row.vehicle))
     return TestSet(tests, rejected, [tuple(r.test_no for r in s) for s in series])
 
 
-def _parse_row(line: int, raw: dict[str, str]) -> _Row:
+def read_lines(path: Path) -> list[str]:
+    """The lines of a barrier-test file, which must be UTF-8.
+
+    Raises
+    ------
+    BarrierTestError
+        When the file cannot be read or is not UTF-8; the message names the file.
+    """
+    try:
+        raw = path.read_bytes()
+    except OSError as err:
+        raise BarrierTestError(f"{path}: cannot be read ({err.strerror or err})") from None
+    try:
+        return decode_utf8(raw).splitlines()
+    except ValueError as err:
+        raise BarrierTestError(f"{path}: {err}") from None
+
+
+def _field_count_problem(raw: dict, header: list[str]) -> str | None:
+    """Why a row does not have one field per column of the header (csv puts the surplus under None
+    and fills a short row with None), or None."""
+    if None in raw:
+        return f"{len(header) + len(raw[None])} fields, more than the header's {len(header)}"
+    given = [column for column in header if raw.get(column) is not None]
+    if len(given) < len(header):
+        return (
+            f"the row ends after {given[-1]}: {len(given)} of the header's {len(header)} fields "
+            "(a truncated row; its crush profile is incomplete)"
+        )
+    return None
+
+
+def _parse_row(line: int, raw: dict, header: list[str]) -> _Row:
+    problem = _field_count_problem(raw, header)
+    raw = {column: raw.get(column) or "" for column in header}
     test_no = None
-    text = (raw.get("test_no") or "").strip()
+    text = raw.get("test_no", "").strip()
     if text.isdigit():
         test_no = int(text)
     try:
-        date = dt.date.fromisoformat((raw.get("test_date") or "").strip())
+        date = dt.date.fromisoformat(raw.get("test_date", "").strip())
     except ValueError:
         date = None
-    row = _Row(line, test_no, raw, date, None, None)
+    row = _Row(line, test_no, raw, date, None, None, problem)
     try:
-        row.mass = _number(raw, "mass_kg")
-        row.speed = _number(raw, "speed_kmh")
-        if row.mass is None or row.mass <= 0:
-            raise BarrierTestError(f"mass_kg = {raw.get('mass_kg')!r}: a positive test mass is needed")
-        if row.speed is None or row.speed <= 0:
-            raise BarrierTestError(f"speed_kmh = {raw.get('speed_kmh')!r}: a positive impact speed is needed")
-        row.speed *= KILOMETRE_PER_HOUR
+        mass = _number(raw, "mass_kg")
+        speed = _number(raw, "speed_kmh")
+        if mass is None or mass <= 0:
+            raise BarrierTestError(f"mass_kg = {raw['mass_kg']!r}: a positive test mass is needed")
+        if speed is None or speed <= 0:
+            raise BarrierTestError(f"speed_kmh = {raw['speed_kmh']!r}: a positive impact speed is needed")
+        _check_range("mass_kg", mass, MIN_VEHICLE_MASS, MAX_VEHICLE_MASS, "kg", 1.0)
+        _check_range("speed_kmh", speed * KILOMETRE_PER_HOUR, 0.0, MAX_SPEED, "km/h", KILOMETRE_PER_HOUR)
+        row.mass, row.speed = mass, speed * KILOMETRE_PER_HOUR
     except BarrierTestError as err:
-        row.problem = str(err)
+        row.problem = row.problem or str(err)
     return row
 
 
+def _check_range(column: str, value: float, low: float, high: float, unit: str, scale: float) -> None:
+    """Refuse a value [SI] outside the range of road vehicles, shown in the column's ``unit``."""
+    try:
+        validate_range(value, low, high, unit=unit, scale=scale)
+    except ValueError as err:
+        raise BarrierTestError(f"{column} = {value / scale:g}: {err} (the range of road vehicles)") from None
+
+
+def _mark_repeated_tests(rows: list[_Row]) -> None:
+    """Reject the second copy of a row, and every row of a test_no given twice with other values.
+
+    A copy would be fitted twice; of two different rows for one test, which is right is unknown.
+    Marked rows take no part in the repeated-impact series.
+    """
+    first: dict[int, _Row] = {}
+    for row in rows:
+        if row.test_no is None:
+            continue
+        earlier = first.setdefault(row.test_no, row)
+        if earlier is row:
+            continue
+        row.repeated = True
+        if row.raw == earlier.raw:
+            row.problem = f"a duplicate of line {earlier.line} (test {row.test_no}); a test is fitted once"
+            continue
+        earlier.repeated = True
+        for one, other in ((earlier, row), (row, earlier)):
+            one.problem = (
+                f"test {row.test_no} is also on line {other.line} with other values; which row is "
+                "the test is unknown"
+            )
+
+
 def _identity(row: _Row) -> tuple[str, ...]:
-    names = tuple(row.raw.get(c, "").strip().upper() for c in ("make", "model", "model_year"))
-    return (*names, (row.raw.get("mass_kg") or "").strip())
+    names = tuple(row.raw[c].strip().upper() for c in ("make", "model", "model_year"))
+    return (*names, row.raw["mass_kg"].strip())
 
 
 def _find_series(rows: list[_Row]) -> list[list[_Row]]:

@@ -9,7 +9,14 @@ imported on first use) or the crash3 estimate (SPIN2, its trajectory option, mom
 
 from invrecon.inverse.crash3 import Crash3Estimate, crash3_estimate, turn_variants
 from invrecon.inverse.problem import Problem, Unknown, build_problem, predict, residuals
-from invrecon.inverse.result import METHODS, Estimate, Result, VehicleResult, solve_problem
+from invrecon.inverse.result import (
+    METHODS,
+    Estimate,
+    Result,
+    SeparationEstimate,
+    VehicleResult,
+    solve_problem,
+)
 from invrecon.inverse.solvers import least_squares, least_squares_batch, multi_start, solve_starts
 
 __all__ = [
@@ -18,6 +25,7 @@ __all__ = [
     "Estimate",
     "Problem",
     "Result",
+    "SeparationEstimate",
     "Unknown",
     "VehicleResult",
     "build_problem",

@@ -28,6 +28,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax import Array
 
+from invrecon.inverse.export_cache import exported_call
 from invrecon.inverse.problem import Evidence, Known, Problem, Structure, impact_at, spin_out_inputs
 from invrecon.models.geometry import rotate
 from invrecon.models.impact import MAX_CONDITION_NUMBER, approach_condition_number, crash_linear_momentum
@@ -231,7 +232,9 @@ def _turned_option(problem: Problem, turns: int) -> TrajectoryOption:
     """The trajectory option with ``turns`` whole turns added to both measured rest headings."""
     evidence = problem.evidence
     turned = dataclasses.replace(evidence, rest=evidence.rest.at[:, 2].add(2.0 * math.pi * turns))
-    return trajectory_option(problem.structure, problem.known, turned, problem.start, problem.spin2)
+    return exported_call(
+        trajectory_option, (problem.structure,), problem.known, turned, problem.start, problem.spin2
+    )
 
 
 def _momentum_split(problem: Problem, velocities: np.ndarray) -> tuple[np.ndarray, np.ndarray, str]:

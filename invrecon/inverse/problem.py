@@ -172,32 +172,36 @@ def parameters(structure: Structure, known: Known, theta: Array) -> dict[str, Ar
     return values
 
 
-def impact_at(structure: Structure, known: Known, theta: Array) -> tuple[dict[str, Array], PlanarImpact]:
-    """The parameters at theta and the planar impact they give (the first link of the chain)."""
-    p = parameters(structure, known, theta)
+def impact_vehicles(known: Known, p: dict[str, Array]) -> tuple[ImpactVehicle, ImpactVehicle]:
+    """The two vehicles of the planar impact at the parameters ``p`` (:func:`parameters`): the impact
+    centre shifted by the impact offset along the crush plane, the velocity along the approach
+    direction at the impact speed."""
     tangent = jnp.stack([-jnp.sin(known.crush_plane_angle), jnp.cos(known.crush_plane_angle)])
     shift = p["impact_offset"] * tangent
     velocity = p["speed"][:, None] * jnp.stack([jnp.cos(p["direction"]), jnp.sin(p["direction"])], -1)
-    impact_vehicles = []
-    for i in range(2):
-        impact_vehicles.append(
-            ImpactVehicle(
-                mass=p["mass"][i],
-                yaw_inertia=p["yaw_inertia"][i],
-                impact_centre=known.impact_centre[i] + unrotate(known.heading[i], shift),
-                heading=known.heading[i],
-                velocity=velocity[i],
-                yaw_rate=known.yaw_rate[i],
-            )
+    return tuple(
+        ImpactVehicle(
+            mass=p["mass"][i],
+            yaw_inertia=p["yaw_inertia"][i],
+            impact_centre=known.impact_centre[i] + unrotate(known.heading[i], shift),
+            heading=known.heading[i],
+            velocity=velocity[i],
+            yaw_rate=known.yaw_rate[i],
         )
+        for i in range(2)
+    )
+
+
+def impact_at(structure: Structure, known: Known, theta: Array) -> tuple[dict[str, Array], PlanarImpact]:
+    """The parameters at theta and the planar impact they give (the first link of the chain)."""
+    p = parameters(structure, known, theta)
+    vehicle1, vehicle2 = impact_vehicles(known, p)
     ratio = (
         {"impulse_ratio_fraction": p["impulse"]}
         if structure.impulse_kind == "fraction"
         else {"impulse_ratio": p["impulse"]}
     )
-    impact = planar_impact(
-        impact_vehicles[0], impact_vehicles[1], known.crush_plane_angle, p["restitution"], **ratio
-    )
+    impact = planar_impact(vehicle1, vehicle2, known.crush_plane_angle, p["restitution"], **ratio)
     return p, impact
 
 
@@ -208,6 +212,19 @@ def spin_out_inputs(known: Known, p: dict[str, Array]) -> tuple[Vehicle, WheelCo
         known.wheels, drag=known.wheels.drag + p["wheel_drag"][:, None] * known.not_locked
     )
     return vehicles, wheels, dataclasses.replace(known.scene, friction=p["friction"])
+
+
+def separation_states(known: Known, impact: PlanarImpact) -> PlanarState:
+    """Both vehicles' states at separation (leading axis 2): at their impact positions and headings,
+    with the post-impact velocities and yaw rates (the impact is instantaneous)."""
+    return PlanarState(
+        x=known.position[:, 0],
+        y=known.position[:, 1],
+        heading=known.heading,
+        velocity_x=impact.post_velocity[:, 0],
+        velocity_y=impact.post_velocity[:, 1],
+        yaw_rate=impact.post_yaw_rate,
+    )
 
 
 def predict(structure: Structure, known: Known, theta: Array) -> Prediction:
@@ -226,14 +243,7 @@ def predict(structure: Structure, known: Known, theta: Array) -> Prediction:
     the stiffness scale of each vehicle's crush profile [-] (2,), and the impact speeds [m/s] (2,).
     """
     p, impact = impact_at(structure, known, theta)
-    separation = PlanarState(
-        x=known.position[:, 0],
-        y=known.position[:, 1],
-        heading=known.heading,
-        velocity_x=impact.post_velocity[:, 0],
-        velocity_y=impact.post_velocity[:, 1],
-        yaw_rate=impact.post_yaw_rate,
-    )
+    separation = separation_states(known, impact)
     vehicles, wheels, scene = spin_out_inputs(known, p)
 
     def one(vehicle, wheel, initial):

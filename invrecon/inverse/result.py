@@ -22,6 +22,7 @@ import numpy as np
 from scipy.stats import qmc
 
 from invrecon.inverse.crash3 import Crash3Estimate, crash3_estimate, turn_variants
+from invrecon.inverse.export_cache import exported_call
 from invrecon.inverse.problem import (
     LARGE_RESIDUAL,
     SPEED_KIND,
@@ -79,6 +80,17 @@ class Estimate:
 
 
 @dataclasses.dataclass(frozen=True)
+class SeparationEstimate:
+    """A vehicle's state at separation with 95 % intervals: speed and global velocity components
+    [m/s], and yaw rate [rad/s]."""
+
+    speed: Estimate
+    velocity_x: Estimate
+    velocity_y: Estimate
+    yaw_rate: Estimate
+
+
+@dataclasses.dataclass(frozen=True)
 class VehicleResult:
     """Per-vehicle reconstruction (SI; angles in rad)."""
 
@@ -94,6 +106,9 @@ class VehicleResult:
     separation_yaw_rate: float
     rest_predicted: tuple[float, float, float] | None
     rest_measured: tuple[float, float, float] | None
+    separation: SeparationEstimate | None = None
+    """The separation state with its intervals (``separation_velocity`` and ``separation_yaw_rate``
+    are its values)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -125,7 +140,7 @@ class Result:
 
 
 def _derived(structure, known, evidence, theta):
-    """g(theta): per vehicle speed, |dv|, dv (long, lat), pdof, EES, separation (vx, vy, r)."""
+    """g(theta): per vehicle speed, |dv|, dv (long, lat), pdof, EES, separation (vx, vy, r, speed)."""
     p, impact = impact_at(structure, known, theta)
     ees = jnp.sqrt(2.0 * p["stiffness"] * evidence.crush_energy / p["mass"] + 1e-18)
     return jnp.concatenate(
@@ -139,6 +154,7 @@ def _derived(structure, known, evidence, theta):
             impact.post_velocity[:, 0],
             impact.post_velocity[:, 1],
             impact.post_yaw_rate,
+            jnp.sqrt(jnp.sum(impact.post_velocity**2, axis=1) + 1e-18),
         ]
     )
 
@@ -153,7 +169,7 @@ def _at_optimum(structure, known, evidence, theta):
     return values, jacobian, prediction, r
 
 
-_DERIVED = ("speed", "delta_v", "dv_long", "dv_lat", "pdof", "ees", "vx", "vy", "yaw_rate")
+_DERIVED = ("speed", "delta_v", "dv_long", "dv_lat", "pdof", "ees", "vx", "vy", "yaw_rate", "separation")
 
 
 def laplace_covariance(problem: Problem, jacobian: np.ndarray) -> tuple[np.ndarray, list[str]]:
@@ -346,23 +362,24 @@ def _screened_starts(
 
 
 def _objectives(problem: Problem, points: np.ndarray) -> np.ndarray:
-    return np.asarray(
-        objective_batch(problem.structure, problem.known, problem.evidence, jnp.asarray(points))
+    values = exported_call(
+        objective_batch, (problem.structure,), problem.known, problem.evidence, jnp.asarray(points)
     )
+    return np.asarray(values)
 
 
 def _assemble(
     problem, method, ok, message, theta, jacobian, objective, basins, estimate, iterations, evaluations
 ):
     cov, warnings = laplace_covariance(problem, jacobian)
-    values, G, prediction, r = _at_optimum(
-        problem.structure, problem.known, problem.evidence, jnp.asarray(theta)
+    values, G, prediction, r = exported_call(
+        _at_optimum, (problem.structure,), problem.known, problem.evidence, jnp.asarray(theta)
     )
     derived = _estimates(np.asarray(values), cov, np.asarray(G))
     per = {name: derived[2 * k : 2 * k + 2] for k, name in enumerate(_DERIVED)}
     r = np.asarray(r)
     names = problem.residual_names()
-    active = _active_residuals(problem)
+    active = active_residuals(problem)
     residual_map = {n: float(v) for n, v, a in zip(names, r, active, strict=True) if a}
     large = {n: v for n, v in residual_map.items() if abs(v) > LARGE_RESIDUAL}
     if large:
@@ -395,6 +412,9 @@ def _assemble(
             separation_yaw_rate=per["yaw_rate"][i].value,
             rest_predicted=tuple(float(v) for v in prediction.rest[i]),
             rest_measured=measured,
+            separation=SeparationEstimate(
+                per["separation"][i], per["vx"][i], per["vy"][i], per["yaw_rate"][i]
+            ),
         )
     return Result(
         method=method,
@@ -415,7 +435,9 @@ def _assemble(
     )
 
 
-def _active_residuals(problem: Problem) -> list[bool]:
+def active_residuals(problem: Problem) -> list[bool]:
+    """Whether each residual (in the order of :meth:`Problem.residual_names`) is used: the evidence
+    the case gives and the priors that are not flat."""
     e = problem.evidence
     active = [bool(w) for w in np.repeat(np.asarray(e.rest_weight), 3)]
     active.append(bool(e.crush_weight))
@@ -452,6 +474,12 @@ def _crash3_result(problem: Problem, estimate: Crash3Estimate) -> Result:
             separation_yaw_rate=float(estimate.separation_yaw_rate[i]),
             rest_predicted=None,
             rest_measured=(spec.rest.x, spec.rest.y, spec.rest.heading),
+            separation=SeparationEstimate(
+                Estimate(float(np.hypot(*estimate.separation_velocity[i]))),
+                Estimate(float(estimate.separation_velocity[i][0])),
+                Estimate(float(estimate.separation_velocity[i][1])),
+                Estimate(float(estimate.separation_yaw_rate[i])),
+            ),
         )
     unknowns = {
         u.name: Estimate(float(estimate.impact_speed[u.vehicle]))

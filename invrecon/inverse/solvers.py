@@ -31,6 +31,7 @@ import jax.numpy as jnp
 import optax
 from jax import Array
 
+from invrecon.inverse.export_cache import exported_call
 from invrecon.inverse.problem import Evidence, Known, Problem, Structure, residuals
 
 ADAM_STEPS = 1
@@ -295,8 +296,9 @@ def solve_starts(problem: Problem, starts: Array, max_iterations: Sequence[int])
     """
 
     def run(k: int) -> LeastSquaresResult:
-        return least_squares_jit(
-            problem.structure,
+        return exported_call(
+            least_squares_jit,
+            (problem.structure,),
             problem.known,
             problem.evidence,
             jnp.asarray(starts[k]),

@@ -10,12 +10,114 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.axes import Axes
 
 from invrecon.case import Case
 from invrecon.models.geometry import rotate
 from invrecon.models.impact import ImpactVehicle, PlanarImpact
 from invrecon.report.diagram import body_outline, nose, vehicle_corners
-from invrecon.units import FOOT, MPH, POUND_FORCE
+from invrecon.report.svg import Tooltips
+from invrecon.report.units import US, UnitSystem
+
+IMPULSE_ARROW = 3.0
+"""Length [m] of the impulse arrow, or of the longest arrow where the momenta are drawn too."""
+
+DELTA_V_ARROW_SCALE = 0.25
+"""Metres of arrow per m/s of delta-V."""
+
+COLOURS = ("tab:blue", "tab:orange")
+"""The colours of the first and second vehicle in every diagram."""
+
+
+def draw_impact(
+    ax: Axes,
+    spec: Case,
+    vehicles: tuple[ImpactVehicle, ImpactVehicle],
+    crush_plane_angle: float,
+    result: PlanarImpact,
+    units: UnitSystem = US,
+    *,
+    momentum: bool = False,
+    tooltips: Tooltips | None = None,
+) -> None:
+    """Draw both vehicles at impact onto ``ax``: outlines, impact centre, crush plane, impulse and
+    delta-V vectors, and with ``momentum`` each vehicle's momentum before the impact.
+
+    Vehicle 1's CG is at the origin; SAE axes (x right, y down the page), lengths in ``units``. With
+    ``momentum`` the momenta and the impulse share one scale, so that the impulse is seen as the
+    change of momentum it is. ``tooltips`` collects hover texts for an SVG page.
+    """
+    length = units.unit("length").size
+    centre = np.asarray(rotate(vehicles[0].heading, vehicles[0].impact_centre))
+    cgs = [np.zeros(2), centre - np.asarray(rotate(vehicles[1].heading, vehicles[1].impact_centre))]
+    impulse = np.asarray(result.impulse_global)
+    momenta = [float(v.mass) * np.asarray(v.velocity) for v in vehicles]
+    largest = max([float(np.hypot(*impulse))] + ([float(np.hypot(*p)) for p in momenta] if momentum else []))
+    arrow_scale = IMPULSE_ARROW / max(largest, 1e-9)  # m of arrow per N*s
+    tip = tooltips.add if tooltips is not None else (lambda artist, text: artist)
+    for i, (entry, vehicle) in enumerate(zip(spec.impact.vehicles, vehicles, strict=True)):
+        colour = COLOURS[i]
+        corners = vehicle_corners(spec.vehicle(entry.id))
+        outline = body_outline(corners, *cgs[i], vehicle.heading) / length
+        (line,) = ax.plot(outline[:, 0], outline[:, 1], color=colour, label=entry.id)
+        tip(line, f"{entry.id}: heading {units.text('angle', float(vehicle.heading))} at impact")
+        ax.plot(*(nose(corners, *cgs[i], vehicle.heading) / length).T, color=colour, linestyle=":")
+        (cg,) = ax.plot(*(cgs[i] / length), marker="+", color=colour, markersize=12)
+        tip(cg, f"{entry.id}: centre of mass")
+        dv = np.asarray(result.post_velocity[i]) - np.asarray(vehicle.velocity)
+        end = (cgs[i] + DELTA_V_ARROW_SCALE * dv) / length
+        ax.plot(*end, alpha=0.0)  # arrows do not autoscale
+        arrow = ax.annotate(
+            "",
+            xy=tuple(end),
+            xytext=tuple(cgs[i] / length),
+            arrowprops={"arrowstyle": "->", "color": colour, "lw": 2},
+        )
+        delta_v = float(result.delta_v[i])
+        pdof = units.text("angle", float(result.pdof[i]))
+        tip(arrow, f"{entry.id}: delta-V {units.text('speed', delta_v)}, PDOF {pdof}")
+        ax.text(*end, f" dV {units.text('speed', delta_v)}", color=colour)
+        if momentum:
+            end = (cgs[i] + arrow_scale * momenta[i]) / length
+            ax.plot(*end, alpha=0.0)
+            arrow = ax.annotate(
+                "",
+                xy=tuple(end),
+                xytext=tuple(cgs[i] / length),
+                arrowprops={"arrowstyle": "-|>", "color": colour, "lw": 1.2, "linestyle": "--", "alpha": 0.8},
+            )
+            size = float(np.hypot(*momenta[i]))
+            speed = units.text("speed", float(np.hypot(*vehicle.velocity)))
+            tip(arrow, f"{entry.id}: momentum before the impact {units.text('impulse', size)} at {speed}")
+            ax.text(*end, f" p {units.text('impulse', size)}", color=colour, fontsize="small")
+    tangent = np.array([-math.sin(crush_plane_angle), math.cos(crush_plane_angle)])
+    plane = np.stack([centre - 2.0 * tangent, centre + 2.0 * tangent]) / length
+    (line,) = ax.plot(plane[:, 0], plane[:, 1], color="k", linestyle="--", label="crush plane")
+    tip(line, f"crush plane at {units.text('angle', crush_plane_angle)}")
+    (point,) = ax.plot(*(centre / length), marker="o", color="k", label="impact centre")
+    tip(point, f"impact centre: x {units.text('length', centre[0])}, y {units.text('length', centre[1])}")
+    end = (centre + arrow_scale * impulse) / length
+    ax.plot(*end, alpha=0.0)
+    arrow = ax.annotate(
+        "",
+        xy=tuple(end),
+        xytext=tuple(centre / length),
+        arrowprops={"arrowstyle": "-|>", "color": "tab:red", "lw": 2},
+    )
+    normal, tangential = (float(p) for p in result.impulse)
+    components = f"normal {units.text('impulse', normal)}, tangential {units.text('impulse', tangential)}"
+    tip(arrow, f"impulse on {spec.impact.vehicles[0].id}: {components}")
+    ax.text(
+        *end,
+        f" P on {spec.impact.vehicles[0].id}: {units.text('impulse', float(np.hypot(*impulse)))}",
+        color="tab:red",
+    )
+    ax.set_aspect("equal")
+    ax.invert_yaxis()
+    ax.set_xlabel(f"x ({units.label('length')}, SAE)")
+    ax.set_ylabel(f"y ({units.label('length')}, SAE: down the page)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize="small")
 
 
 def plot_impact(
@@ -24,59 +126,11 @@ def plot_impact(
     crush_plane_angle: float,
     result: PlanarImpact,
     path: Path,
+    units: UnitSystem = US,
 ) -> None:
-    """Draw both vehicles at impact: outlines, impact centre, crush plane, impulse, delta-V vectors.
-
-    Vehicle 1's CG is at the origin; the plot is in feet with north up (SAE y, south, points down).
-    """
-    centre = np.asarray(rotate(vehicles[0].heading, vehicles[0].impact_centre))
-    cgs = [np.zeros(2), centre - np.asarray(rotate(vehicles[1].heading, vehicles[1].impact_centre))]
+    """Draw both vehicles at impact (:func:`draw_impact`) to ``path``, lengths in ``units``."""
     fig, ax = plt.subplots(figsize=(7, 7))
-    colours = ("tab:blue", "tab:orange")
-    impulse = np.asarray(result.impulse_global)
-    scale_impulse = 3.0 / max(float(np.hypot(*impulse)), 1e-9)  # 3 m long arrow
-    dv_scale = 0.25  # m of arrow per m/s
-    for i, (entry, vehicle) in enumerate(zip(spec.impact.vehicles, vehicles, strict=True)):
-        corners = vehicle_corners(spec.vehicle(entry.id))
-        outline = body_outline(corners, *cgs[i], vehicle.heading)
-        ax.plot(outline[:, 0] / FOOT, outline[:, 1] / FOOT, color=colours[i], label=entry.id)
-        ax.plot(*(nose(corners, *cgs[i], vehicle.heading) / FOOT).T, color=colours[i], linestyle=":")
-        ax.plot(*(cgs[i] / FOOT), marker="+", color=colours[i], markersize=12)
-        dv = np.asarray(result.post_velocity[i]) - np.asarray(vehicle.velocity)
-        ax.plot(*((cgs[i] + dv_scale * dv) / FOOT), alpha=0.0)  # arrows do not autoscale
-        ax.annotate(
-            "",
-            xy=tuple((cgs[i] + dv_scale * dv) / FOOT),
-            xytext=tuple(cgs[i] / FOOT),
-            arrowprops={"arrowstyle": "->", "color": colours[i], "lw": 2},
-        )
-        ax.text(
-            *((cgs[i] + dv_scale * dv) / FOOT),
-            f" dV {float(result.delta_v[i]) / MPH:.1f} mph",
-            color=colours[i],
-        )
-    tangent = np.array([-math.sin(crush_plane_angle), math.cos(crush_plane_angle)])
-    plane = np.stack([centre - 2.0 * tangent, centre + 2.0 * tangent]) / FOOT
-    ax.plot(plane[:, 0], plane[:, 1], color="k", linestyle="--", label="crush plane")
-    ax.plot(*(centre / FOOT), marker="o", color="k", label="impact centre")
-    ax.plot(*((centre + scale_impulse * impulse) / FOOT), alpha=0.0)
-    ax.annotate(
-        "",
-        xy=tuple((centre + scale_impulse * impulse) / FOOT),
-        xytext=tuple(centre / FOOT),
-        arrowprops={"arrowstyle": "-|>", "color": "tab:red", "lw": 2},
-    )
-    ax.text(
-        *((centre + scale_impulse * impulse) / FOOT),
-        f" P on {spec.impact.vehicles[0].id}: {float(np.hypot(*impulse)) / POUND_FORCE:.0f} lb*s",
-        color="tab:red",
-    )
-    ax.set_aspect("equal")
-    ax.invert_yaxis()
-    ax.set_xlabel("x, east (ft)")
-    ax.set_ylabel("y, south (ft)")
+    draw_impact(ax, spec, vehicles, crush_plane_angle, result, units)
     ax.set_title(spec.name or "planar impact")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", fontsize="small")
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)

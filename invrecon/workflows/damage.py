@@ -15,7 +15,7 @@ from invrecon.models import crush
 
 @dataclass(frozen=True)
 class CrushResult:
-    """Damage analysis of one vehicle (SI)."""
+    """Damage analysis of one vehicle (SI), with what the evidence cannot support in ``warnings``."""
 
     vehicle_id: str
     energy: float
@@ -25,10 +25,11 @@ class CrushResult:
     moment_arm: float
     gamma: float
     delta_v: float | None = None
+    warnings: tuple[str, ...] = ()
 
 
-def _face(vehicle: Any, side: str) -> tuple[float, float]:
-    """(distance from the CG to the face, length of the face) [m]."""
+def face_geometry(vehicle: Any, side: str) -> tuple[float, float]:
+    """(distance from the CG to the face, length of the face) [m] of a case vehicle's damaged side."""
     if side == "front":
         return vehicle.cg_to_front, vehicle.width
     if side == "rear":
@@ -49,7 +50,7 @@ def analyse_vehicle(vehicle: Any, field: str) -> CrushResult:
     """
     enable_float64()
     evidence: CrushEvidence = vehicle.crush
-    distance, face_length = _face(vehicle, evidence.side)
+    distance, face_length = face_geometry(vehicle, evidence.side)
     centre = 0.0 if evidence.side in ("front", "rear") else vehicle.cg_to_front - 0.5 * vehicle.length
     reach = abs(evidence.offset - centre) + 0.5 * evidence.width
     if reach > 0.5 * face_length * 1.05:
@@ -70,6 +71,13 @@ def analyse_vehicle(vehicle: Any, field: str) -> CrushResult:
     x, y = crush.damage_centroid(depths, evidence.width, evidence.offset, distance, evidence.side)
     arm = crush.principal_force_moment_arm(pdof, x, y)
     gamma = crush.effective_mass_factor(math.sqrt(vehicle.yaw_inertia / vehicle.mass_kg), arm)
+    warnings = ()
+    if not any(evidence.depths):
+        warnings = (
+            f"{field}.crush.depths: every depth is 0, so no residual crush was measured; the energy "
+            f"({float(energy):.0f} J) and the EES come from the G term alone (the energy absorbed "
+            "without permanent crush), not from the damage",
+        )
     return CrushResult(
         vehicle_id=vehicle.id,
         energy=float(energy),
@@ -78,6 +86,7 @@ def analyse_vehicle(vehicle: Any, field: str) -> CrushResult:
         pdof=float(math.remainder(pdof, 2 * math.pi)),
         moment_arm=float(arm),
         gamma=float(gamma),
+        warnings=warnings,
     )
 
 

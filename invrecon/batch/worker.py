@@ -1,0 +1,177 @@
+"""What a batch worker runs: a chunk of cases of one structure, each to one result row.
+
+A worker is a process (a local process of the batch, or a Dask worker) that solves one case at a
+time on one thread. The JAX functions of the solve are compiled once per problem structure and
+cached in the process, so every case after the first of a structure reuses that code.
+
+Compile time is measured with JAX's monitoring events: the durations of tracing to a jaxpr
+(``/jax/core/compile/jaxpr_trace_duration``), lowering to MLIR
+(``/jax/core/compile/jaxpr_to_mlir_module_duration``) and the XLA compilation
+(``/jax/core/compile/backend_compile_duration``), summed over the process; a case's compile time is
+what they added while it ran (jitted functions and the eager operations compiled on their first
+use alike). With more than one thread solving in one process the sums mix the threads' cases.
+
+This module imports only the standard library at the top, so that a new worker process can set its
+thread limits (:func:`limit_threads`) before JAX starts its backend.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import platform
+import threading
+import time
+import tomllib
+from typing import Any
+
+SINGLE_THREAD_ENVIRONMENT = {
+    "XLA_FLAGS": "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1",
+    "OMP_NUM_THREADS": "1",
+    "OPENBLAS_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+}
+"""The environment of a single-threaded worker: XLA's CPU backend without its Eigen thread pool,
+and OpenMP, OpenBLAS and MKL on one thread each."""
+
+COMPILE_EVENTS = (
+    "/jax/core/compile/jaxpr_trace_duration",
+    "/jax/core/compile/jaxpr_to_mlir_module_duration",
+    "/jax/core/compile/backend_compile_duration",
+)
+"""JAX monitoring events whose durations count as compile time."""
+
+_compile_seconds = 0.0
+_compile_lock = threading.Lock()
+_listening = False
+
+
+def limit_threads() -> None:
+    """Set :data:`SINGLE_THREAD_ENVIRONMENT` where the process has not set a variable itself.
+
+    XLA reads ``XLA_FLAGS`` when JAX starts its CPU backend (the first computation), so this works
+    in a process that has imported JAX but not computed with it yet; OpenMP and OpenBLAS read theirs
+    when NumPy loads them, so the ``invrecon batch`` command calls this before it starts any worker,
+    whose processes inherit the variables.
+    """
+    for name, value in SINGLE_THREAD_ENVIRONMENT.items():
+        os.environ.setdefault(name, value)
+
+
+def _on_event(event: str, duration: float, **_: Any) -> None:
+    global _compile_seconds
+    if event in COMPILE_EVENTS:
+        with _compile_lock:
+            _compile_seconds += duration
+
+
+def compile_seconds() -> float:
+    """Compile time [s] of this process so far, from the time the first chunk started."""
+    global _listening
+    with _compile_lock:
+        if not _listening:
+            import jax.monitoring
+
+            jax.monitoring.register_event_duration_secs_listener(_on_event)
+            _listening = True
+        return _compile_seconds
+
+
+def solve_chunk(chunk: list[dict[str, Any]], method: str) -> list[dict[str, Any]]:
+    """Solve each case of ``chunk`` with ``method``; one result row each, in order.
+
+    Parameters
+    ----------
+    chunk : cases of one structure, each ``{"key", "sha256", "text", "structure"}``.
+    method : ``optax``, ``casadi`` or ``crash3`` (:func:`invrecon.inverse.solve_problem`).
+
+    Returns
+    -------
+    Rows of :data:`invrecon.batch.results.COLUMNS`. A case that cannot be read, built or solved
+    gives a row with status ``failed`` and the error's message; nothing a case does stops the chunk.
+    """
+    limit_threads()
+    import invrecon.inverse  # noqa: F401  (imported before the first case is timed)
+
+    worker = f"{platform.node()}:{os.getpid()}"
+    rows = []
+    for item in chunk:
+        start, compiled = time.perf_counter(), compile_seconds()
+        try:
+            row = _solve_case(item, method)
+        except Exception as err:  # a bad case is a row, whatever went wrong in it
+            row = error_row(item, method, _message(err))
+        row["wall_time_s"] = time.perf_counter() - start
+        row["compile_time_s"] = compile_seconds() - compiled
+        row["worker"] = worker
+        rows.append(row)
+    return rows
+
+
+def error_row(item: dict[str, Any], method: str, message: str) -> dict[str, Any]:
+    """The row of a case that failed: its file, hash, the message; no estimate."""
+    return {
+        "case": item["key"],
+        "sha256": item["sha256"],
+        "status": "failed",
+        "message": message,
+        "method": method,
+        "structure": item.get("structure", ""),
+        "wall_time_s": 0.0,
+        "compile_time_s": 0.0,
+    }
+
+
+def _message(err: Exception) -> str:
+    from invrecon.case import CaseError
+
+    if isinstance(err, CaseError):
+        return "; ".join(err.messages)
+    if isinstance(err, ValueError):
+        return str(err)
+    return f"{type(err).__name__}: {err}"
+
+
+def _solve_case(item: dict[str, Any], method: str) -> dict[str, Any]:
+    """Read, build and solve one case (the heavy imports happen here, in the worker)."""
+    from invrecon.case import parse_case
+    from invrecon.inverse import build_problem, solve_problem
+
+    case = parse_case(tomllib.loads(item["text"]), item["key"])
+    problem = build_problem(case)
+    result = solve_problem(problem, method)
+    try:
+        truth = [float(v) for v in problem.truth()]
+    except ValueError:
+        truth = None
+    true_speed = {}
+    if truth is not None:
+        for index, unknown in enumerate(problem.unknowns):
+            if unknown.kind == "speed":
+                true_speed[problem.vehicle_ids[unknown.vehicle]] = truth[index]
+    row = {
+        "case": item["key"],
+        "sha256": item["sha256"],
+        "status": "solved" if result.converged else "not_converged",
+        "message": result.message,
+        "method": result.method,
+        "name": case.name,
+        "objective": result.objective if math.isfinite(result.objective) else None,
+        "fit_ok": result.fit_ok,
+        "iterations": result.iterations,
+        "warnings": "; ".join(result.warnings),
+        "structure": item.get("structure", ""),
+    }
+    for number, vid in enumerate(problem.vehicle_ids, start=1):
+        speed = result.vehicles[vid].impact_speed
+        prefix = f"vehicle_{number}"
+        row[f"{prefix}_id"] = vid
+        row[f"{prefix}_impact_speed_mps"] = _finite(speed.value)
+        row[f"{prefix}_impact_speed_lo_mps"] = _finite(speed.lo)
+        row[f"{prefix}_impact_speed_hi_mps"] = _finite(speed.hi)
+        row[f"{prefix}_true_impact_speed_mps"] = true_speed.get(vid)
+    return row
+
+
+def _finite(value: float | None) -> float | None:
+    return None if value is None or not math.isfinite(value) else float(value)

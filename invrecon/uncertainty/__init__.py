@@ -1,0 +1,48 @@
+"""Uncertainty and sensitivity: two-level designs of experiments (seed 002) and Monte Carlo sweeps.
+
+- :mod:`invrecon.uncertainty.doe`: designs (full, fractional, from a CSV), their alias structure,
+  effects in coded units and the ANOVA;
+- :mod:`invrecon.uncertainty.factors`: the factors file, fields of a case at low and high levels;
+- :mod:`invrecon.uncertainty.spin_out`: every trial of a design simulated to rest in one batch, with
+  the gradient sensitivities at the case;
+- :mod:`invrecon.uncertainty.monte_carlo`: correlated normal and log-normal draws, propagated in
+  chunks, and their summaries; the Monte Carlo of a spin-out;
+- :mod:`invrecon.uncertainty.plots`: main-effects, interaction and sweep plots.
+
+The design, factor and Monte Carlo modules import no JAX at import time;
+:mod:`invrecon.uncertainty.spin_out` does.
+"""
+
+from invrecon.uncertainty.doe import (
+    ALPHA,
+    AliasStructure,
+    Design,
+    ResponseAnalysis,
+    Word,
+    alias_structure,
+    analyse_design,
+    analyse_response,
+    fractional_factorial,
+    full_factorial,
+    generated_design,
+    read_design,
+)
+from invrecon.uncertainty.factors import Factor, case_at, read_factors
+
+__all__ = [
+    "ALPHA",
+    "AliasStructure",
+    "Design",
+    "Factor",
+    "ResponseAnalysis",
+    "Word",
+    "alias_structure",
+    "analyse_design",
+    "analyse_response",
+    "case_at",
+    "fractional_factorial",
+    "full_factorial",
+    "generated_design",
+    "read_design",
+    "read_factors",
+]

@@ -1,0 +1,69 @@
+"""Exported artefacts of the solve's compiled functions: the same answers, from memory or from disk."""
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from invrecon.inverse import export_cache
+
+
+class _Out(NamedTuple):
+    total: jax.Array
+    scaled: jax.Array
+
+
+def _model(power: int, tree: dict, weight):
+    """A stand-in for a solver entry point: a static integer, a pytree and a scalar."""
+    return _Out(jnp.sum(tree["x"] ** power) * weight, tree["y"] * weight)
+
+
+@pytest.fixture
+def folder(tmp_path, monkeypatch):
+    monkeypatch.setattr(export_cache, "export_dir", lambda: tmp_path)
+    monkeypatch.setattr(export_cache, "_LOADED", {})
+    return tmp_path
+
+
+def _arguments():
+    return {"x": jnp.arange(4.0), "y": jnp.ones((2, 3))}, 2.5
+
+
+def test_plain_call_where_the_cache_is_off(monkeypatch):
+    monkeypatch.setattr(export_cache, "export_dir", lambda: None)
+    out = export_cache.exported_call(_model, (2,), *_arguments())
+    assert float(out.total) == pytest.approx(2.5 * 14.0)
+
+
+def test_exported_call_equals_the_plain_call_and_is_read_back_from_disk(folder):
+    tree, weight = _arguments()
+    expected = _model(3, tree, weight)
+    first = export_cache.exported_call(_model, (3,), tree, weight)
+    assert isinstance(first, _Out)
+    np.testing.assert_array_equal(first.total, expected.total)
+    np.testing.assert_array_equal(first.scaled, expected.scaled)
+    (artefact,) = folder.glob("*.jax")
+    export_cache._LOADED.clear()
+    again = export_cache.exported_call(_model, (3,), tree, weight)
+    np.testing.assert_array_equal(again.total, expected.total)
+    assert list(folder.glob("*.jax")) == [artefact]
+
+
+def test_each_static_argument_and_shape_has_its_own_artefact(folder):
+    tree, weight = _arguments()
+    export_cache.exported_call(_model, (2,), tree, weight)
+    export_cache.exported_call(_model, (3,), tree, weight)
+    export_cache.exported_call(_model, (2,), {"x": jnp.arange(5.0), "y": tree["y"]}, weight)
+    assert len(list(folder.glob("*.jax"))) == 3
+
+
+def test_a_damaged_artefact_falls_back_to_the_plain_call(folder):
+    tree, weight = _arguments()
+    export_cache.exported_call(_model, (2,), tree, weight)
+    (artefact,) = folder.glob("*.jax")
+    artefact.write_bytes(b"not an artefact")
+    export_cache._LOADED.clear()
+    out = export_cache.exported_call(_model, (2,), tree, weight)
+    assert float(out.total) == pytest.approx(2.5 * 14.0)
