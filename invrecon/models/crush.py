@@ -1,8 +1,8 @@
 """CRASH3 damage analysis: crush energy, crush coefficients, energy correction and damage delta-V.
 
 Every function here is a pure JAX function of arrays (float64, SI units), safe under ``jit``,
-``grad`` and ``vmap``. Input checks that must raise live in the ``validate_*`` helpers at the end,
-which the case loader and the command line call before any JAX code runs.
+``grad`` and ``vmap``. Input checks that must raise live in :mod:`invrecon.validation` (plain
+Python), which the case loader and the command line call before any JAX code runs.
 
 The crush model is the CRASH3 linear force per unit width (seed 001, eq. 1)
 
