@@ -21,6 +21,10 @@ stderr = Console(stderr=True)
 
 CaseArgument = Annotated[Path, typer.Argument(help="Case file (TOML).", show_default=False)]
 JsonOption = Annotated[bool, typer.Option("--json", help="Print the result as JSON on stdout.")]
+SpinOutVehicleOption = Annotated[
+    str | None,
+    typer.Option("--vehicle", help="Vehicle id to simulate; the first with a separation state."),
+]
 PlotOption = Annotated[
     Path | None, typer.Option("--plot", help="Write a scale diagram to this file (PNG, PDF, SVG).")
 ]

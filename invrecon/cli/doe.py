@@ -12,6 +12,7 @@ from invrecon.cli._common import (
     CaseArgument,
     JsonOption,
     PlotOption,
+    SpinOutVehicleOption,
     fail,
     finite,
     print_json,
@@ -44,10 +45,7 @@ def doe(
     design: DesignOption = None,
     json_output: JsonOption = False,
     plot: PlotOption = None,
-    vehicle: Annotated[
-        str | None,
-        typer.Option("--vehicle", help="Vehicle id to simulate; the first with a separation state."),
-    ] = None,
+    vehicle: SpinOutVehicleOption = None,
     gradients: Annotated[
         bool,
         typer.Option("--gradients/--no-gradients", help="Add the JAX gradient sensitivities at the case."),

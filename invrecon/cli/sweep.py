@@ -13,6 +13,7 @@ from invrecon.cli._common import (
     CaseArgument,
     JsonOption,
     PlotOption,
+    SpinOutVehicleOption,
     fail,
     finite,
     print_json,
@@ -38,10 +39,7 @@ def sweep(
     seed: Annotated[int, typer.Option("--seed", help="Seed of the draws.")] = 0,
     json_output: JsonOption = False,
     plot: PlotOption = None,
-    vehicle: Annotated[
-        str | None,
-        typer.Option("--vehicle", help="Vehicle id to simulate; the first with a separation state."),
-    ] = None,
+    vehicle: SpinOutVehicleOption = None,
 ) -> None:
     """Monte Carlo of the spin-out: rest position and rotation over the inputs' uncertainty."""
     from invrecon.uncertainty.factors import read_correlations, read_factors

@@ -37,6 +37,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax import Array
 
+from invrecon.models.geometry import safe_divide, safe_sqrt
 from invrecon.units import FOOT, POUND_FORCE, STANDARD_GRAVITY
 from invrecon.vehicle import pytree
 
@@ -116,18 +117,6 @@ PULSE_SHAPES = ("half-sine", "haversine", "square", "triangle", "tipped")
 # Small helpers
 
 
-def _safe_divide(numerator, denominator):
-    """numerator / denominator, with a denominator that is exactly zero replaced by a tiny one."""
-    denominator = jnp.where(jnp.abs(denominator) > _TINY, denominator, _TINY)
-    return numerator / denominator
-
-
-def _safe_sqrt(value):
-    """sqrt(max(value, 0)) with a finite gradient at and below zero."""
-    positive = value > _TINY**2
-    return jnp.where(positive, jnp.sqrt(jnp.where(positive, value, 1.0)), 0.0)
-
-
 def _power(value, exponent):
     """max(value, 0) ** exponent for exponent > 1, NaN-free in value and gradient."""
     positive = value > 0.0
@@ -185,7 +174,7 @@ def first_crossing(function, derivative, target, lower, upper):
     lower, upper : the bracket; when ``function(upper) < target`` the result is ``upper``.
     """
     root = _bisect_increasing(function, target, lower, upper)
-    return root - _safe_divide(function(root) - target, derivative(root))
+    return root - safe_divide(function(root) - target, derivative(root))
 
 
 # --------------------------------------------------------------------------------------------------
@@ -392,14 +381,14 @@ def flail_space_constant_deceleration(
     quoted 40 ft/s at 12 g; ``a T_i`` does). 12 g over 2 ft gives 39.3 ft/s and 14 g over 1 ft
     30.0 ft/s (seed 000, Figure 37).
     """
-    time = _safe_sqrt(2.0 * flail_distance / jnp.maximum(deceleration, _TINY))
+    time = safe_sqrt(2.0 * flail_distance / jnp.maximum(deceleration, _TINY))
     return OccupantImpact(deceleration * time, time, jnp.ones_like(time, dtype=bool))
 
 
 def _quadratic_crossing(offset, velocity, acceleration):
     """Smallest tau >= 0 with ``velocity tau + acceleration tau^2 / 2 = offset`` (offset >= 0)."""
     discriminant = velocity**2 + 2.0 * acceleration * offset
-    return _safe_divide(2.0 * offset, velocity + _safe_sqrt(discriminant))
+    return safe_divide(2.0 * offset, velocity + safe_sqrt(discriminant))
 
 
 def _after_record(distance, velocity, flail_distance, end_time):
@@ -627,7 +616,7 @@ def resultant_acceleration(components):
     Written ``sqrt(A_x + A_y + A_z)`` in the OCR; the resultant is ``sqrt(A_x^2 + A_y^2 + A_z^2)``.
     The gradient is finite where the resultant is zero.
     """
-    return _safe_sqrt(jnp.sum(jnp.asarray(components, dtype=float) ** 2, axis=-1))
+    return safe_sqrt(jnp.sum(jnp.asarray(components, dtype=float) ** 2, axis=-1))
 
 
 def _hic(velocity_change, window_time):
@@ -1021,7 +1010,7 @@ def restrained_occupant(
         occupant_energy=energy,
         restraint_energy=restraint_work[deepest],
         ridedown_energy=ridedown_work[deepest],
-        ridedown_efficiency=_safe_divide(ridedown_work[deepest], energy),
+        ridedown_efficiency=safe_divide(ridedown_work[deepest], energy),
     )
 
 

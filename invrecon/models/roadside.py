@@ -32,6 +32,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax import Array
 
+from invrecon.models.geometry import safe_divide, safe_sqrt
 from invrecon.models.occupant import (
     LONGITUDINAL_FLAIL_DISTANCE,
     NCHRP230_DESIGN_VEHICLE_DECELERATION_DEVICES,
@@ -63,16 +64,6 @@ momentum transfer alone never stops it; "approximately 5 mi/h")."""
 
 BREAKAWAY_CONTACT_DISTANCE = 4.0 * FOOT
 """Distance [m] a vehicle travels in contact with a breakaway support (seed 000, eq. 139: 3 or 4 ft)."""
-
-
-def _safe_divide(numerator, denominator):
-    denominator = jnp.where(jnp.abs(denominator) > _TINY, denominator, _TINY)
-    return numerator / denominator
-
-
-def _safe_sqrt(value):
-    positive = value > _TINY**2
-    return jnp.where(positive, jnp.sqrt(jnp.where(positive, value, 1.0)), 0.0)
 
 
 def _passes(impact_velocity, ridedown, limits: OccupantRiskValues):
@@ -267,7 +258,7 @@ def shaped_force_attenuator(
     """
     acceleration = initial_force / mass
     stops_on_plateau = speed**2 <= 2.0 * acceleration * plateau_length
-    speed1 = _safe_sqrt(speed**2 - 2.0 * acceleration * plateau_length)
+    speed1 = safe_sqrt(speed**2 - 2.0 * acceleration * plateau_length)
     time1 = jnp.where(stops_on_plateau, speed / acceleration, (speed - speed1) / acceleration)
     omega = jnp.sqrt(stiffness / mass)
     offset = initial_force / stiffness
@@ -491,14 +482,12 @@ def sand_barrel_array(
     entry_speed = jnp.concatenate([jnp.atleast_1d(jnp.asarray(speed, dtype=float)), exit_speed[:-1]])
     deceleration = (entry_speed**2 - exit_speed**2) / (2.0 * diameter)
     reached = entry_speed > stop_speed
-    fraction = jnp.clip(
-        _safe_divide(entry_speed**2 - stop_speed**2, entry_speed**2 - exit_speed**2), 0.0, 1.0
-    )
+    fraction = jnp.clip(safe_divide(entry_speed**2 - stop_speed**2, entry_speed**2 - exit_speed**2), 0.0, 1.0)
     row_length = jnp.where(reached, diameter * fraction, 0.0)
     row_end_speed = jnp.where(reached, jnp.maximum(exit_speed, stop_speed), entry_speed)
-    row_time = _safe_divide(2.0 * row_length, entry_speed + row_end_speed)
+    row_time = safe_divide(2.0 * row_length, entry_speed + row_end_speed)
     crosses_gap = jnp.concatenate([exit_speed[:-1] > stop_speed, jnp.zeros(1, dtype=bool)])
-    gap_time = jnp.where(crosses_gap, _safe_divide(spacing, exit_speed), 0.0)
+    gap_time = jnp.where(crosses_gap, safe_divide(spacing, exit_speed), 0.0)
     decelerations = jnp.stack([deceleration, jnp.zeros_like(deceleration)], axis=1).reshape(-1)
     durations = jnp.stack([row_time, gap_time], axis=1).reshape(-1)
     ends = jnp.cumsum(durations)
@@ -624,7 +613,7 @@ def breakaway_crush_delta_v(mass, speed, breakaway_force, stiffness):
     eq. 166 has it, and Table 18 follows it (1800 lb, 20 mph, 30,000 lb: the vehicle stops, 29.3 ft/s).
     """
     ratio = breakaway_force**2 / (stiffness * mass * speed**2)
-    return speed * (1.0 - _safe_sqrt(1.0 - ratio))
+    return speed * (1.0 - safe_sqrt(1.0 - ratio))
 
 
 def breakaway_crush_delta_v_approximate(mass, speed, breakaway_force, stiffness):
