@@ -9,8 +9,9 @@ For each case below: the template's ``[impact]`` speeds and ``[solve.truth]`` ar
    settings) at the truth and writes each vehicle's rest position and (continuous) heading, rounded to
    0.01 ft and 0.01 deg;
 3. scales each vehicle's crush profile (its shape fixed) so that its CRASH3 energy (no energy
-   correction: no pdof given) is its share of the impact's normal (crush) energy loss at the truth,
-   depths rounded to 0.01 in;
+   correction: no pdof given) is its share of the impact's normal work of the approach period at the
+   truth (the normal energy loss over 1 - e^2: the solve's pairing, docs/inverse.md), depths rounded
+   to 0.01 in;
 4. reloads the written file and checks both (rest to 0.006 ft / 0.006 deg, energy to 0.3 %).
 
 ``--check`` only verifies that the files on disk are what the script writes.
@@ -31,6 +32,7 @@ from invrecon.batch.synthetic import crush_scale, depth_list, rest_lines
 from invrecon.case import parse_case
 from invrecon.config import enable_float64
 from invrecon.inverse import build_problem, predict
+from invrecon.inverse.problem import approach_energy
 from invrecon.units import FOOT, INCH, POUND_FORCE
 
 enable_float64()
@@ -107,7 +109,8 @@ _HOW = """\
 #   trajectory to rest, default integration settings) at the truth of [solve.truth], rounded to
 #   0.01 ft and 0.01 deg; headings continuous. Their sds are the defaults (0.15 m, 0.15 m, 2 deg);
 # - crush profiles: made-up shapes, scaled so that their CRASH3 energies (no energy correction: no
-#   pdof given) add up to the impact's normal (crush) energy loss at the truth,
+#   pdof given) add up to the impact's normal work to maximum crush at the truth (its normal energy
+#   loss over 1 - e^2),
 #   $split; depths to 0.01 in.
 # Axes are SAE: x east, y south (z down); headings clockwise seen from above.
 """
@@ -261,7 +264,7 @@ def make(spec) -> str:
     prediction = predict(problem.structure, problem.known, problem.truth())
     if not bool(np.all(np.asarray(prediction.stopped))):
         raise RuntimeError(f"{name}: a vehicle does not stop within simulation.max_time")
-    normal = float(prediction.impact.energy_loss_normal)
+    normal = float(approach_energy(prediction.impact, prediction.restitution))
     rest, crush = {}, {}
     for i, vid in enumerate(problem.vehicle_ids):
         x, y, heading = (float(v) for v in prediction.rest[i])
@@ -274,14 +277,15 @@ def make(spec) -> str:
 
 
 def check(text: str, name: str) -> None:
-    """Reload a written case: its rest is the forward chain at the truth, its crush the normal loss."""
+    """Reload a written case: its rest is the forward chain at the truth, its crush the approach work."""
     problem = build_problem(parse_case(tomllib.loads(text), name))
     prediction = predict(problem.structure, problem.known, problem.truth())
     difference = np.asarray(prediction.rest) - np.asarray(problem.evidence.rest)
     assert np.max(np.abs(difference[:, :2])) < 0.006 * FOOT, name
     assert np.max(np.abs(difference[:, 2])) < math.radians(0.006), name
-    normal = float(prediction.impact.energy_loss_normal)
-    assert abs(float(jnp.sum(problem.evidence.crush_energy)) / normal - 1.0) < 3e-3, name
+    normal = float(approach_energy(prediction.impact, prediction.restitution))
+    profiles = problem.evidence.crush_energy / problem.evidence.crush_correction
+    assert abs(float(jnp.sum(profiles)) / normal - 1.0) < 3e-3, name
 
 
 def main(argv: list[str]) -> int:

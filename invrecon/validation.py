@@ -34,6 +34,26 @@ ECF_FORMS = ("crash3", "revised")
 SIDES = ("front", "rear", "left", "right")
 """The damaged face of a vehicle."""
 
+PROFILE_ENDS = {
+    "front": ("left", "right"),
+    "rear": ("left", "right"),
+    "left": ("front", "rear"),
+    "right": ("front", "rear"),
+}
+"""The ends of each face at which C1 may lie, the default first: the left end of the front and rear,
+the front end of a side."""
+
+FACE_NAMES = {"front": "front", "rear": "rear", "left": "left side", "right": "right side"}
+"""Each face as messages name it."""
+
+NOT_MEASURED = "not measured"
+"""The marker of a depth that was not measured in a six-value crush profile (C3..C6 of a 2-point
+profile, C5..C6 of a 4-point one)."""
+
+MAX_PDOF_FROM_NORMAL = 90.0 * DEGREE
+"""Largest angle [rad] between the principal force and the outward normal of the damaged face: beyond
+it the force would pull the face outward."""
+
 FACE_NORMAL_DIRECTION = {
     "front": 0.0,
     "right": 90.0 * DEGREE,
@@ -64,6 +84,8 @@ MAX_VEHICLE_LENGTH = 30.0
 """Longest vehicle [m], and the largest distance measured on one (damage width, arms, offsets)."""
 MAX_VEHICLE_WIDTH = 4.0
 """Widest vehicle and track [m]: above a wide load's 3.5 m."""
+MAX_POLE_DIAMETER = 4.0
+"""Largest diameter [m] of a pole ([[objects]]): a bridge pier; a wider object is a barrier face."""
 MAX_CG_HEIGHT = 4.0
 """Highest CG [m] above the ground: the full height of a road vehicle."""
 MAX_POSITION = 100_000.0
@@ -214,6 +236,34 @@ def validate_crush_depths(depths: Sequence[float]) -> None:
             )
 
 
+def measured_depths(values: Sequence[object]) -> list[object]:
+    """The depths of a profile less its trailing :data:`NOT_MEASURED` markers (a 2- or 4-point
+    profile written as six values), for :func:`validate_crush_depths` to check.
+
+    Raises
+    ------
+    ValueError
+        When a marker is followed by a measured depth, or when the depths left are not 2, 4 or 6.
+    """
+    values = list(values)
+    marked = [i for i, value in enumerate(values) if value == NOT_MEASURED]
+    if not marked:
+        return values
+    first = marked[0]
+    if marked != list(range(first, len(values))):
+        after = next(i for i in range(first, len(values)) if i not in marked)
+        raise ValueError(
+            f"depths[{first}] is {NOT_MEASURED!r} but depths[{after}] is measured; only the last depths "
+            f"may be {NOT_MEASURED!r} (C3..C6 of a 2-point profile, C5..C6 of a 4-point one)"
+        )
+    if first not in PROFILE_POINT_COUNTS:
+        raise ValueError(
+            f"{first} {'depth' if first == 1 else 'depths'} measured and {len(values) - first} "
+            f"{NOT_MEASURED!r}; CRASH3 profiles have 2, 4 or 6 equally spaced depths"
+        )
+    return values[:first]
+
+
 def validate_damage_width(width: float) -> None:
     """Refuse a damage width L [m] that is not positive and finite, or longer than a vehicle."""
     if not (math.isfinite(width) and width > 0):
@@ -230,24 +280,41 @@ def correction_angle(pdof: float, side: str) -> float:
     return math.remainder(pdof - FACE_NORMAL_DIRECTION[side], 2.0 * math.pi)
 
 
-def validate_correction_angle(angle: float, form: str = "crash3") -> None:
-    """Refuse an angle [rad] beyond the chosen energy correction factor's limit.
+def correction_angle_limit(form: str = "crash3") -> float:
+    """The largest |angle| [rad] the energy correction factor ``form`` takes: 45 deg for
+    ``"crash3"`` (seed 001, eq. 34), 60 deg for ``"revised"``; a larger angle is capped there.
 
     Raises
     ------
     ValueError
-        When the form is not one of :data:`ECF_FORMS`, the angle is not finite, or ``|angle|``
-        exceeds 45 deg (``"crash3"``) or 60 deg (``"revised"``).
+        When the form is not one of :data:`ECF_FORMS`.
     """
     if form not in ECF_FORMS:
         raise ValueError(f"energy correction {form!r} is not one of {', '.join(ECF_FORMS)}")
+    return CRASH3_ECF_LIMIT if form == "crash3" else REVISED_ECF_LIMIT
+
+
+def validate_pdof_on_face(angle: float, side: str) -> None:
+    """Refuse a principal force that comes from more than 90 deg off the damaged face's normal.
+
+    ``angle`` [rad] is :func:`correction_angle`. Any angle up to 90 deg is accepted: the energy
+    correction caps its own angle (:func:`correction_angle_limit`), while the full PDOF sets the
+    moment arm and the direction of the delta-V. Beyond 90 deg the force would pull the face outward.
+
+    Raises
+    ------
+    ValueError
+        When the angle is not finite or ``|angle|`` exceeds 90 deg.
+    """
     if not math.isfinite(angle):
         raise ValueError(f"{angle} is not a finite angle")
-    limit = CRASH3_ECF_LIMIT if form == "crash3" else REVISED_ECF_LIMIT
-    if abs(angle) > limit + 1e-12:
+    if abs(angle) > MAX_PDOF_FROM_NORMAL + 1e-12:
         raise ValueError(
-            f"the principal force is {math.degrees(angle):.1f} deg from the normal of the damaged "
-            f"face; the {form} energy correction factor is limited to +-{math.degrees(limit):.0f} deg"
+            f"the principal force comes from {math.degrees(angle):.1f} deg off the outward normal of "
+            f"the damaged {FACE_NAMES[side]}; a force from more than "
+            f"{math.degrees(MAX_PDOF_FROM_NORMAL):.0f} deg off it would pull the {FACE_NAMES[side]} "
+            "outward, not crush it: check the side and the PDOF's sign (clockwise from ahead, the "
+            "direction the force comes from)"
         )
 
 

@@ -46,6 +46,7 @@ FRONT_TO_SIDE = CASES / "front_to_side_crash3_class3_class4.toml"
 BARRIER = CASES / "frontal_barrier_accord_2001.toml"
 IMPACT = CASES / "sae_2020_0639_pim_honda_crownvic.toml"
 INTERSECTION = CASES / "intersection_honda_crownvic.toml"
+POLE = CASES / "pole_impact_example.toml"
 NHTSA = ROOT / "data" / "nhtsa_frontal_rigid_barrier_tests.csv"
 runner = CliRunner()
 
@@ -269,13 +270,13 @@ def test_mutated_bytes_load_or_raise_a_case_error(folder, path, encoding, where,
 
 
 @_settings(60)
-@given(data=mutated_cases((_data(FRONT_TO_SIDE), _data(BARRIER))))
+@given(data=mutated_cases((_data(FRONT_TO_SIDE), _data(BARRIER), _data(POLE))))
 def test_crush_on_a_mutated_case(folder, data):
     _run(["crush", str(_write(folder, data)), "--json"])
 
 
 @_settings(40)
-@given(data=mutated_cases((_data(IMPACT),)))
+@given(data=mutated_cases((_data(IMPACT), _data(POLE))))
 def test_impact_on_a_mutated_case(folder, data):
     _run(["impact", str(_write(folder, data)), "--json"])
 
@@ -294,7 +295,7 @@ def test_simulate_on_a_mutated_case(folder, data):
 
 
 @_settings(30)
-@given(data=mutated_cases((_data(INTERSECTION),)))
+@given(data=mutated_cases((_data(INTERSECTION), _data(POLE))))
 def test_the_solve_input_loads_and_builds_or_names_the_field(folder, data):
     """The solve's input handling (the loader and the problem builder), without its solver."""
     from invrecon.inverse import build_problem
@@ -708,3 +709,79 @@ def test_an_all_zero_crush_profile_warns_that_no_crush_was_measured(folder):
     assert warning in " ".join(result.stderr.split())
     plain = json.loads(_run(["crush", str(BARRIER), "--json"]).stdout)
     assert [v["warnings"] for v in plain["vehicles"].values()] == [[]]
+
+
+RICSAC_1 = CASES / "ricsac_01.toml"
+IMPACT_AND_SOLVE = "# --- [impact] and [solve]"
+"""Where the generated sections of a RICSAC case begin (benchmarks/make_ricsac_cases.py)."""
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "messages"),
+    [
+        (
+            'c1_end = "rear"\npdof',
+            'c1_end = "left"\npdof',
+            [
+                "vehicles[1].crush.c1_end = 'left': the right side has no left end",
+                "'front' end (the default)",
+            ],
+        ),
+        (
+            '"23 cm", "10 cm"]',
+            '"not measured", "10 cm"]',
+            ["vehicles[1].crush.depths = ", "depths[4] is 'not measured' but depths[5] is measured"],
+        ),
+        (
+            '"27 cm", "30 cm", "23 cm", "10 cm"]',
+            '"27 cm", "not measured", "not measured", "not measured"]',
+            [
+                "vehicles[1].crush.depths = ",
+                "3 depths measured and 3 'not measured'; CRASH3 profiles have 2, 4",
+            ],
+        ),
+        (
+            'pdof = "30 deg"',
+            'pdof = "-30 deg"',
+            [
+                "vehicles[1].crush.pdof = '-30 deg': the principal force comes from -120.0 deg off the "
+                "outward normal of the damaged right side",
+                "would pull the right side outward",
+            ],
+        ),
+        (
+            'c1_end = "rear"\npdof',
+            'moment_arm = "cg"\npdof',
+            ["vehicles[1].crush.moment_arm = 'cg': Input should be 'centroid' or 'impact_centre'"],
+        ),
+        (
+            'c1_end = "rear"\npdof',
+            'moment_arm = "impact_centre"\npdof',
+            ["vehicles[1].crush.moment_arm = 'impact_centre': the case gives no impact centre for vehicle"],
+        ),
+        (
+            "restitution = 0.10",
+            "restitution = 1.5",
+            ["damage.restitution = 1.5: is outside [0, 1]: above 1 the collision would create"],
+        ),
+    ],
+)
+def test_a_bad_new_crush_field_names_the_field(folder, old, new, messages):
+    # The vehicles and crush of RICSAC test 1 without its [impact] and [solve] sections.
+    crush_only = folder / "ricsac_01_crush.toml"
+    crush_only.write_text(RICSAC_1.read_text(encoding="utf-8").split(IMPACT_AND_SOLVE)[0], encoding="utf-8")
+    _exit_2(["crush", str(_edited(folder, crush_only, old, new)), "--json"], *messages)
+
+
+def test_a_bad_polar_impact_centre_names_the_field(folder):
+    old = 'impact_centre = ["-6.337 ft", "-2.704 ft"]'
+    polar = 'impact_centre_polar = { distance = "-6.89 ft", angle = "156.89 deg" }'
+    _exit_2(
+        ["impact", str(_edited(folder, IMPACT, old, polar)), "--json"],
+        "impact.vehicles[0].impact_centre_polar.distance = '-6.89 ft': -2.10007 m is out of range",
+    )
+    both = old + '\nimpact_centre_polar = { distance = "6.89 ft", angle = "156.89 deg" }'
+    _exit_2(
+        ["impact", str(_edited(folder, IMPACT, old, both)), "--json"],
+        "impact.vehicles[0]: give exactly one of impact_centre = [forward, right] and impact_centre_polar",
+    )

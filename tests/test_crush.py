@@ -161,6 +161,29 @@ def test_moment_arm_and_gamma():
     assert float(crush.effective_mass_factor(1.5, 1.5)) == pytest.approx(0.5)
 
 
+def test_signed_moment_arm_yaw_rate_and_components():
+    # From 12 o'clock (pushing rearward) through a point 1 m to the right: turns the nose right,
+    # clockwise (+); through a point 1 m to the left, anticlockwise.
+    assert float(crush.signed_moment_arm(0.0, 2.0, 1.0)) == pytest.approx(1.0)
+    assert float(crush.signed_moment_arm(0.0, 2.0, -1.0)) == pytest.approx(-1.0)
+    # From 3 o'clock (pushing left) through a point ahead of the CG: anticlockwise.
+    assert float(crush.signed_moment_arm(90 * DEGREE, 0.5, 0.9)) == pytest.approx(-0.5)
+    rng = np.random.default_rng(3)
+    for pdof, x, y in rng.uniform(-4.0, 4.0, (20, 3)):
+        signed = float(crush.signed_moment_arm(pdof, x, y))
+        assert abs(signed) == pytest.approx(float(crush.principal_force_moment_arm(pdof, x, y)), abs=1e-12)
+        # The arm is the cross product of the point with the unit force: r x f.
+        f = -np.array([math.cos(pdof), math.sin(pdof)])
+        assert signed == pytest.approx(x * f[1] - y * f[0], abs=1e-12)
+    longitudinal, lateral = crush.delta_v_components(6.2, -30 * DEGREE)
+    # AiDamage, RICSAC test 1 vehicle 1 (Neades App. E): 6.2 m/s at -30 deg is (-5.37, 3.10) m/s.
+    assert (float(longitudinal), float(lateral)) == pytest.approx((-5.37, 3.10), abs=0.005)
+    # Angular impulse M dV h = I d omega.
+    assert float(crush.yaw_rate_change(1500.0, 2500.0, 5.0, 0.4)) == pytest.approx(1500 * 5 * 0.4 / 2500)
+    grad = jax.grad(lambda p: crush.signed_moment_arm(p, 2.0, 0.5))(0.3)
+    assert float(grad) == pytest.approx(-2.0 * math.cos(0.3) - 0.5 * math.sin(0.3), rel=1e-12)
+
+
 def test_damage_centroid():
     depths = jnp.array([0.0, 0.6])  # a wedge, deepest at the right end of the front
     x, y = crush.damage_centroid(depths, 1.2, 0.1, 2.0, "front")

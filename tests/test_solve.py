@@ -20,6 +20,7 @@ from invrecon.cli import app
 from invrecon.data.priors import friction_prior, yaw_inertia_prior
 from invrecon.inverse import build_problem, crash3_estimate, predict, residuals, solve_problem
 from invrecon.inverse.crash3 import turn_variants
+from invrecon.inverse.problem import approach_energy
 from invrecon.inverse.result import _screened_starts, laplace_covariance
 from invrecon.inverse.solvers import _distance_to_minimum
 from invrecon.units import FOOT, POUND_FORCE, to_si
@@ -60,12 +61,15 @@ def test_rest_evidence_is_invrecons_forward_simulation(problem):
     assert np.max(np.abs(difference[:, 2])) < math.radians(0.006)
 
 
-def test_crush_profiles_match_the_worksheets_normal_energy_loss(problem):
+def test_crush_profiles_carry_the_worksheets_normal_work_to_maximum_crush(problem):
     prediction = predict(problem.structure, problem.known, problem.truth())
     normal = float(prediction.impact.energy_loss_normal)
-    # SEED_VALUES section 2: normal (crush) loss 59,382.3 ft*lb; profiles to 0.01 in.
+    # SEED_VALUES section 2: normal (crush) loss 59,382.3 ft*lb; the profiles (to 0.01 in) carry that
+    # over 1 - e^2 (docs/inverse.md, the crush energy evidence).
     assert normal / (FOOT * POUND_FORCE) == pytest.approx(59382.3, rel=2e-4)
-    assert float(jnp.sum(problem.evidence.crush_energy)) == pytest.approx(normal, rel=2e-3)
+    work = float(approach_energy(prediction.impact, prediction.restitution))
+    assert work == pytest.approx(normal / (1 - 0.1**2), rel=1e-12)
+    assert float(jnp.sum(problem.evidence.crush_energy)) == pytest.approx(work, rel=2e-3)
 
 
 def test_heading_residual_is_modulo_360_and_smooth(problem):

@@ -38,8 +38,12 @@ REPLICATIONS = 100
 COVERAGE_ITERATIONS = 8
 """Levenberg-Marquardt iterations at most per replication. A vmapped batch runs until its slowest
 lane stops and on 2 CPU cores a lane's evaluation costs as much as a single solve's (about 0.13 s),
-so the cap sets the study's cost; from the truth the lanes need 6.5 iterations on average to meet the
-strict cost tolerance, by which point their steps are far below the intervals' widths."""
+so the cap sets the study's cost; from the truth the lanes need 3.9 iterations on average to meet
+the EDM criterion (measured: 98 of 100 within the cap)."""
+
+MAX_NOT_CONVERGED = 0.05
+"""The fraction of replications that may end at the iteration cap without converging; their
+intervals are not counted."""
 
 
 def _data(path):
@@ -183,9 +187,11 @@ def test_laplace_intervals_cover_the_true_speeds(problems):
     over-cover. The speeds have flat priors. All replications are solved in one vmapped
     ``least_squares_batch`` call from the truth; each interval is the optimum +- 1.96 sd of the
     Laplace covariance (``laplace_covariance``: (J^T J)^-1 at that replication's optimum). Coverage
-    is counted over both speeds of all replications (2 x 100 intervals); the band 90 to 98 % allows
-    for the binomial spread (about 1.5 % on 200 correlated intervals) and for the nonlinearity. The
-    crash3 start is not used: on this case it is 13 to 19 % off (see the crash3 test above).
+    is counted over both speeds of the replications that converged (at most ``MAX_NOT_CONVERGED``
+    of them may not: an interval around a point where the search stopped short is no answer); the
+    band 90 to 98 % allows for the binomial spread (about 1.5 % on 200 correlated intervals) and for
+    the nonlinearity. The crash3 start is not used: on this case it is 13 to 19 % off (see the
+    crash3 test above).
     """
     problem = problems["oblique"]
     truth = problem.truth()
@@ -207,23 +213,25 @@ def test_laplace_intervals_cover_the_true_speeds(problems):
     jax.block_until_ready(batch.theta)
     seconds = time.perf_counter() - began
     converged = np.asarray(batch.converged)
-    assert converged.mean() >= 0.7
+    not_converged = 1.0 - float(converged.mean())
     assert np.all(np.isfinite(np.asarray(batch.objective)))
     theta = np.asarray(batch.theta)
     jacobian = np.asarray(batch.jacobian)
     slots = _speed_slots(problem)
     truth = np.asarray(truth)
     inside = []
-    for k in range(REPLICATIONS):
+    for k in np.flatnonzero(converged):
         cov, _ = laplace_covariance(problem, jacobian[k])
         sd = np.sqrt(np.diag(cov))
         inside += [abs(theta[k, i] - truth[i]) <= Z95 * sd[i] for i in slots]
     coverage = float(np.mean(inside))
     print(
-        f"\ncoverage {coverage:.3f} over {REPLICATIONS} replications x {len(slots)} speeds; "
-        f"batch {seconds:.1f} s (with compilation); converged {converged.mean():.2f}; "
-        f"mean iterations {np.asarray(batch.iterations).mean():.1f}"
+        f"\ncoverage {coverage:.3f} ({sum(inside)} of {len(inside)} intervals: {len(slots)} speeds of the "
+        f"{int(converged.sum())} of {REPLICATIONS} replications that converged); not converged "
+        f"{not_converged:.2f}; batch {seconds:.1f} s (with compilation); mean iterations "
+        f"{np.asarray(batch.iterations).mean():.1f}"
     )
+    assert not_converged <= MAX_NOT_CONVERGED
     assert 0.90 <= coverage <= 0.98
 
 

@@ -37,14 +37,36 @@ def test_damage_width_must_be_positive_and_finite(width):
 
 
 def test_correction_angle_limits():
-    validation.validate_correction_angle(44.9 * DEGREE, "crash3")
-    validation.validate_correction_angle(59.9 * DEGREE, "revised")
-    with pytest.raises(ValueError, match=r"50\.0 deg from the normal.*limited to \+-45 deg"):
-        validation.validate_correction_angle(50 * DEGREE, "crash3")
-    with pytest.raises(ValueError, match=r"-61\.0 deg.*limited to \+-60 deg"):
-        validation.validate_correction_angle(-61 * DEGREE, "revised")
+    assert validation.correction_angle_limit("crash3") == pytest.approx(45 * DEGREE)
+    assert validation.correction_angle_limit("revised") == pytest.approx(60 * DEGREE)
     with pytest.raises(ValueError, match="not one of crash3, revised"):
-        validation.validate_correction_angle(0.0, "other")
+        validation.correction_angle_limit("other")
+
+
+def test_any_pdof_that_pushes_on_the_face_is_accepted():
+    for angle in (0.0, 44.9, 50.0, -60.0, 90.0, -90.0):
+        validation.validate_pdof_on_face(angle * DEGREE, "front")
+    with pytest.raises(
+        ValueError,
+        match=r"^the principal force comes from 100\.0 deg off the outward normal of the damaged right side; "
+        r"a force from more than 90 deg off it would pull the right side outward, not crush it",
+    ):
+        validation.validate_pdof_on_face(100 * DEGREE, "right")
+    with pytest.raises(ValueError, match="nan is not a finite angle"):
+        validation.validate_pdof_on_face(math.nan, "rear")
+
+
+def test_not_measured_depths():
+    marker = validation.NOT_MEASURED
+    assert validation.measured_depths([0.1, 0.2, *[marker] * 4]) == [0.1, 0.2]
+    assert validation.measured_depths([0.1, 0.2, 0.0, 0.1, marker, marker]) == [0.1, 0.2, 0.0, 0.1]
+    assert validation.measured_depths([0.1, 0.0, 0.0, 0.0]) == [0.1, 0.0, 0.0, 0.0]  # zeros stay
+    with pytest.raises(ValueError, match=r"^depths\[2\] is 'not measured' but depths\[3\] is measured"):
+        validation.measured_depths([0.1, 0.2, marker, 0.3, marker, marker])
+    with pytest.raises(
+        ValueError, match=r"^1 depth measured and 5 'not measured'; CRASH3 profiles have 2, 4"
+    ):
+        validation.measured_depths([0.1, *[marker] * 5])
 
 
 def test_correction_angle_wraps_around_the_face_normal():

@@ -21,7 +21,8 @@ The evidence is simulated at the truth with a step of :data:`EVIDENCE_DT` (0.5 m
 solve's 10 ms), so that the set does not test the model only against itself: rest positions and
 headings (continuous, whole turns included) plus normal noise of the case's standard deviations
 (0.15 m, 0.15 m, 2 deg), and crush profiles of a random smooth shape whose CRASH3 energies add up to
-the impact's normal energy loss times ``1 + 0.15 z``, ``z`` standard normal (the solve's
+the impact's normal work to maximum crush (the normal energy loss over ``1 - e^2``, the solve's
+pairing) times ``1 + 0.15 z``, ``z`` standard normal (the solve's
 ``crush_energy_sd``), split between the cars in shares uniform in 0.35 to 0.65. A draw in which a car
 does not stop within the simulation's 12 s, or a crush depth exceeds half the struck car's width or
 0.9 m on the front, is drawn again; every case is a function of ``(seed, index)`` alone.
@@ -343,6 +344,7 @@ def _evidence(draw: dict, rng: np.random.Generator, label: str) -> tuple[str | N
     from invrecon.case import parse_case
     from invrecon.case.vehicles import RestSpec
     from invrecon.inverse import build_problem
+    from invrecon.inverse.problem import approach_energy
     from invrecon.workflows.inputs import settings_from_case
 
     placeholder_rest = [rest_lines(0.0, 0.0, 0.0)] * 2
@@ -357,7 +359,7 @@ def _evidence(draw: dict, rng: np.random.Generator, label: str) -> tuple[str | N
     for rest in np.asarray(prediction.rest):
         x, y, heading = (float(value + rng.normal(0.0, s)) for value, s in zip(rest, sd, strict=True))
         rests.append(rest_lines(x, y, heading))
-    normal = float(prediction.impact.energy_loss_normal)
+    normal = float(approach_energy(prediction.impact, prediction.restitution))
     total = normal * max(0.5, 1.0 + CRUSH_ENERGY_SD * draw["energy_noise"])
     depths = []
     for i, (crush, share) in enumerate(zip(draw["crush"], (draw["share"], 1.0 - draw["share"]), strict=True)):

@@ -5,16 +5,18 @@
 rule. The schema and its validation import no JAX. docs/case-files.md documents every field.
 
 - :mod:`invrecon.case.vehicles`: ``[[vehicles]]`` (dimensions, inertia, tires, wheels, separation, rest);
+- :mod:`invrecon.case.objects`: ``[[objects]]`` (fixed collision partners: a rigid barrier, a pole);
 - :mod:`invrecon.case.scene`: ``[scene]`` and ``[simulation]``;
-- :mod:`invrecon.case.crush`: ``[vehicles.crush]``;
+- :mod:`invrecon.case.crush`: ``[vehicles.crush]`` and ``[damage]``;
 - :mod:`invrecon.case.impact`: ``[impact]``;
 - :mod:`invrecon.case.solve`: ``[solve]`` and ``[[edr]]``;
 - :mod:`invrecon.case.loader`: the whole file.
 """
 
-from invrecon.case.crush import CrushEvidence, StiffnessSpec
-from invrecon.case.impact import ImpactSection, ImpactVehicleSpec
+from invrecon.case.crush import CrushEvidence, DamageSection, StiffnessSpec
+from invrecon.case.impact import ImpactSection, ImpactVehicleSpec, PolarPointSpec
 from invrecon.case.loader import SCHEMA_VERSION, Case, CaseError, load_case, parse_case
+from invrecon.case.objects import ObjectSpec
 from invrecon.case.scene import FrictionZoneSpec, SceneSpec, SimulationSpec
 from invrecon.case.solve import EdrRecord, PriorSpec, SolveSection, SolveVehicleSpec
 from invrecon.case.vehicles import (
@@ -34,10 +36,13 @@ __all__ = [
     "Case",
     "CaseError",
     "CrushEvidence",
+    "DamageSection",
     "EdrRecord",
     "FrictionZoneSpec",
     "ImpactSection",
     "ImpactVehicleSpec",
+    "ObjectSpec",
+    "PolarPointSpec",
     "PriorSpec",
     "PublishedRestSpec",
     "RestSpec",

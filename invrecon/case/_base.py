@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import Annotated, Any
 
 from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict
+from pydantic_core import PydanticCustomError
 
 from invrecon.units import DEGREE, SI_UNITS, to_si
 from invrecon.validation import (
@@ -73,3 +74,15 @@ PositiveSpeed = bounded("speed", 0.0, MAX_SPEED, above=True)
 """A speed [m/s] above 0 (a bound or a standard deviation)."""
 YawRate = bounded("angular_velocity", -MAX_YAW_RATE, MAX_YAW_RATE)
 """A yaw rate [rad/s], clockwise positive."""
+
+
+FIELD_ERROR = "case_field"
+"""The pydantic error type of :func:`field_error`: the loader names ``ctx["field"]`` in the message."""
+
+
+def field_error(field: str, rule: str, shown: str | None = None) -> PydanticCustomError:
+    """An error of a check that spans fields or tables, for the dotted ``field`` it concerns
+    (relative to the table whose validator raises it), with the value found there as ``shown``
+    text (None: not shown) and the ``rule``; the loader writes it as ``field = shown: rule``, as it
+    writes a field's own errors."""
+    return PydanticCustomError(FIELD_ERROR, "{rule}", {"field": field, "rule": rule, "shown": shown})

@@ -1,24 +1,28 @@
 """Case files: TOML, validated with pydantic, converted to SI.
 
 A case file starts with ``schema = 1``, holds a ``[scene]`` table, an array of tables ``[[vehicles]]``
-(each with an ``id``), and optional sections that later models use (``[impact]``, crush evidence per
-vehicle, ``[solve]``, ``[[edr]]``). Quantities are strings with units (``"3186 lbf"``, ``"42.1 mph"``)
-or bare SI numbers. Unknown keys are errors, and every error of a file is reported at once, each
-naming the file, the dotted field, the value and the rule (see :class:`CaseError`). A file is UTF-8,
-at most :data:`MAX_FILE_SIZE` bytes, and nests tables and arrays at most :data:`MAX_NESTING` deep.
+(each with an ``id``), and optional sections that later models use (``[[objects]]``, the fixed
+collision partners; ``[impact]``, crush evidence per vehicle and ``[damage]``, ``[solve]``,
+``[[edr]]``). Quantities are strings with units (``"3186 lbf"``, ``"42.1 mph"``) or bare SI numbers.
+Unknown keys are errors, and every error of a file is reported at once, each naming the file, the
+dotted field, the value and the rule (see :class:`CaseError`). A file is UTF-8, at most
+:data:`MAX_FILE_SIZE` bytes, and nests tables and arrays at most :data:`MAX_NESTING` deep.
 docs/case-files.md documents every field.
 """
 
 from __future__ import annotations
 
+import math
 import tomllib
 from pathlib import Path
 from typing import Annotated, Any
 
 from pydantic import Field, ValidationError, model_validator
 
-from invrecon.case._base import Strict
+from invrecon.case._base import FIELD_ERROR, Strict, field_error
+from invrecon.case.crush import DamageSection
 from invrecon.case.impact import ImpactSection
+from invrecon.case.objects import ObjectSpec
 from invrecon.case.scene import SceneSpec, SimulationSpec
 from invrecon.case.solve import EdrRecord, SolveSection
 from invrecon.case.vehicles import VehicleSpec
@@ -54,7 +58,9 @@ class Case(Strict):
     references: list[str] = []
     scene: SceneSpec
     vehicles: Annotated[list[VehicleSpec], Field(min_length=1)]
+    objects: list[ObjectSpec] = []
     simulation: SimulationSpec = SimulationSpec()
+    damage: DamageSection | None = None
     impact: ImpactSection | None = None
     solve: SolveSection | None = None
     edr: list[EdrRecord] = []
@@ -85,6 +91,71 @@ class Case(Strict):
             if vehicle.id in seen:
                 raise ValueError(f"vehicle id {vehicle.id!r} is used twice; ids must be unique")
             seen.add(vehicle.id)
+        for index, item in enumerate(self.objects):
+            if item.id in seen:
+                raise field_error(
+                    f"objects[{index}].id",
+                    "a vehicle or another object has this id; ids of vehicles and objects must be "
+                    "unique together (an [[impact.vehicles]] entry names one of them)",
+                    repr(item.id),
+                )
+            seen.add(item.id)
+        return self
+
+    @model_validator(mode="after")
+    def _impact_partners(self) -> Case:
+        """Each ``[[impact.vehicles]]`` entry names a vehicle or an object. A vehicle's entry gives
+        its motion and impact centre; an
+        entry naming an object (``[[objects]]``) gives no motion (or a zero one: it is fixed), and its
+        impact centre defaults to the object's reference point [0, 0]. At most one entry names an
+        object."""
+        if self.impact is None:
+            return self
+        objects = {item.id for item in self.objects}
+        named = [entry.id for entry in self.impact.vehicles if entry.id in objects]
+        if len(named) == 2:
+            raise field_error(
+                "impact.vehicles",
+                f"both entries name fixed objects ({', '.join(repr(i) for i in named)}); two fixed "
+                "objects do not collide: name at least one vehicle of [[vehicles]]",
+            )
+        vehicles = {vehicle.id for vehicle in self.vehicles}
+        for index, entry in enumerate(self.impact.vehicles):
+            field = f"impact.vehicles[{index}]"
+            if entry.id not in objects | vehicles:
+                known = ", ".join(vehicle.id for vehicle in self.vehicles)
+                rule = f"no vehicle has this id; the case has {known}"
+                if objects:
+                    rule = (
+                        f"no vehicle or object has this id; the case has the vehicles {known} and the "
+                        f"objects ([[objects]]) {', '.join(item.id for item in self.objects)}"
+                    )
+                raise field_error(f"{field}.id", rule, repr(entry.id))
+            if entry.id in vehicles:
+                if entry.velocity is None and entry.speed is None:
+                    raise field_error(
+                        field, "give exactly one of velocity (global x, y) and speed (along heading)"
+                    )
+                if entry.impact_centre is None:
+                    raise field_error(
+                        field,
+                        "give exactly one of impact_centre = [forward, right] and impact_centre_polar = "
+                        "{distance, angle} (angle from the forward axis, positive towards the left)",
+                    )
+                continue
+            fixed = f"{entry.id!r} is a fixed object ([[objects]]): it does not move"
+            if entry.speed is not None and entry.speed != 0.0:
+                raise field_error(f"{field}.speed", f"{fixed}; leave speed out", f"{entry.speed:g} m/s")
+            if entry.velocity is not None and any(v != 0.0 for v in entry.velocity):
+                shown = ", ".join(f"{v:g}" for v in entry.velocity)
+                raise field_error(f"{field}.velocity", f"{fixed}; leave velocity out", f"[{shown}] m/s")
+            if entry.yaw_rate != 0.0:
+                rate = f"{math.degrees(entry.yaw_rate):g} deg/s"
+                raise field_error(f"{field}.yaw_rate", f"{fixed}; leave yaw_rate out", rate)
+            if entry.impact_centre is None:
+                # Still inside validation, before anyone holds the frozen model: the object's
+                # reference point (a pole's axis, a point of the barrier face).
+                object.__setattr__(entry, "impact_centre", (0.0, 0.0))
         return self
 
     def vehicle(self, vehicle_id: str) -> VehicleSpec:
@@ -94,6 +165,10 @@ class Case(Strict):
                 return vehicle
         known = ", ".join(v.id for v in self.vehicles)
         raise KeyError(f"no vehicle with id {vehicle_id!r}; the case has {known}")
+
+    def fixed_object(self, object_id: str) -> ObjectSpec | None:
+        """The object (``[[objects]]``) with this id, or None where the id is not an object's."""
+        return next((item for item in self.objects if item.id == object_id), None)
 
 
 def _shown(value: Any) -> str:
@@ -115,6 +190,13 @@ def _dotted(location: tuple[Any, ...]) -> str:
 def _field_message(error: dict[str, Any]) -> str:
     location = _dotted(tuple(p for p in error["loc"] if p not in ("function-after",)))
     message = error["msg"].removeprefix("Value error, ")
+    if error["type"] == FIELD_ERROR:
+        ctx = error["ctx"]
+        where = ctx["field"] if location == "(top level)" else f"{location}.{ctx['field']}"
+        shown = ctx["shown"]
+        if shown is None:
+            return f"{where}: {message}"
+        return f"{where} = {shown if len(shown) <= MAX_SHOWN else shown[: MAX_SHOWN - 3] + '...'}: {message}"
     if error["type"] == "extra_forbidden":
         return f"{location}: unknown key (value {_shown(error['input'])}); check its spelling"
     if error["type"] == "missing":

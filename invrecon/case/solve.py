@@ -10,20 +10,40 @@ every field; :mod:`invrecon.inverse` builds the problem from them.
 
 from __future__ import annotations
 
+import math
 import re
 from typing import Annotated, Literal
 
 from annotated_types import Ge, Le
 from pydantic import Field, field_validator, model_validator
 
-from invrecon.case._base import Position, PositiveSpeed, Strict, Velocity, bounded
+from invrecon.case._base import (
+    Direction,
+    OnVehicle,
+    Position,
+    PositiveSpeed,
+    Strict,
+    Velocity,
+    YawRate,
+    bounded,
+)
 from invrecon.units import MPH
+from invrecon.validation import MAX_ANGLE_SD, MAX_POSITION_SD, MAX_SPEED, MAX_YAW_RATE
 
 _PriorNumber = Annotated[float, Field(strict=True, allow_inf_nan=False)]
 _PriorValue = _PriorNumber | str | None
 _SigmaLog = bounded("dimensionless", 0.0, 3.0, above=True)
 _CrushEnergySd = bounded("dimensionless", 0.0, 2.0, above=True)
 _Count = Annotated[int, Field(strict=True)]
+_SpeedBound = bounded("speed", 0.0, MAX_SPEED)
+_AngleSd = bounded("angle", 0.0, MAX_ANGLE_SD, above=True)
+_YawRateSd = bounded("angular_velocity", 0.0, MAX_YAW_RATE, above=True)
+_SkidLength = bounded("length", 0.0, 1000.0, above=True)
+_LengthSd = bounded("length", 0.0, MAX_POSITION_SD)
+_DragFactor = bounded("dimensionless", 0.0, 2.0, above=True)
+_DragFactorSd = bounded("dimensionless", 0.0, 1.0)
+_Duration = bounded("time", 0.0, 10.0)
+_Deceleration = bounded("dimensionless", 0.0, 2.0)
 
 UNKNOWN_KINDS = {
     "speed": "each vehicle's speed along its approach direction just before the impact [m/s]",
@@ -92,13 +112,57 @@ class PriorSpec(Strict):
         return self
 
 
+class SeparationEvidence(Strict):
+    """A vehicle's measured motion just after the impact (a trajectory analysis, video, a test).
+
+    ``velocity`` is the CG velocity in global axes (x, y) with one sd for each component;
+    ``yaw_rate`` the yaw rate (clockwise positive); ``travel_direction`` the direction of the CG
+    velocity, clockwise from x (a post-impact travel direction from the marks). Give at least one.
+    """
+
+    velocity: tuple[Velocity, Velocity] | None = None
+    velocity_sd: PositiveSpeed = 1.0
+    yaw_rate: YawRate | None = None
+    yaw_rate_sd: _YawRateSd = math.radians(30.0)
+    travel_direction: Direction | None = None
+    travel_direction_sd: _AngleSd = math.radians(5.0)
+    source: str = ""
+
+    @model_validator(mode="after")
+    def _something(self) -> SeparationEvidence:
+        if self.velocity is None and self.yaw_rate is None and self.travel_direction is None:
+            raise ValueError("give velocity, yaw_rate or travel_direction: the table holds no measurement")
+        return self
+
+
+class SkidEvidence(Strict):
+    """Pre-impact skid marks of one vehicle: the speed at their start is reported, not fitted.
+
+    ``v_0 = sqrt(v_impact^2 + 2 f g d)`` over the skid length ``d`` at drag factor ``f``; the
+    interval adds the sds of ``d`` and ``f`` to the impact speed's (the delta method).
+    """
+
+    length: _SkidLength
+    length_sd: _LengthSd = 0.0
+    drag_factor: _DragFactor
+    drag_factor_sd: _DragFactorSd = 0.05
+    source: str = ""
+
+
 class SolveVehicleSpec(Strict):
-    """Where one vehicle's CG was at impact (its heading is ``[impact]``'s), and its speed bounds."""
+    """Where one vehicle's CG was at impact (its heading is ``[impact]``'s), its speed bounds, and
+    the evidence of its motion after the impact and of its braking before it.
+
+    A lower speed bound of 0 lets the solve find a vehicle standing (the struck car of a rear-end
+    test).
+    """
 
     id: str
     x: Position = 0.0
     y: Position = 0.0
-    speed_bounds: tuple[PositiveSpeed, PositiveSpeed] = (1.0 * MPH, 150.0 * MPH)
+    speed_bounds: tuple[_SpeedBound, _SpeedBound] = (1.0 * MPH, 150.0 * MPH)
+    separation: SeparationEvidence | None = None
+    skid: SkidEvidence | None = None
 
     @field_validator("speed_bounds")
     @classmethod
@@ -111,12 +175,15 @@ class SolveVehicleSpec(Strict):
 class SolveSection(Strict):
     """The ``[solve]`` table: the unknowns, the impact positions, the priors and the error models.
 
+    ``vehicles`` lists the impacting vehicles: two, or the one against a fixed object
+    (``[[objects]]``), which has no entry (it does not move; the problem builder checks the ids).
+
     ``truth`` (synthetic cases only) records the values the evidence was simulated from, by unknown
     name, so that tests and readers can compare; the solve never reads it.
     """
 
     unknowns: Annotated[list[str], Field(min_length=1)]
-    vehicles: Annotated[list[SolveVehicleSpec], Field(min_length=2, max_length=2)]
+    vehicles: Annotated[list[SolveVehicleSpec], Field(min_length=1, max_length=2)]
     priors: dict[str, PriorSpec] = {}
     surface: str | None = None
     crush_energy_sd: _CrushEnergySd = 0.15
@@ -151,7 +218,7 @@ class SolveSection(Strict):
 
     @model_validator(mode="after")
     def _two_vehicles(self) -> SolveSection:
-        if self.vehicles[0].id == self.vehicles[1].id:
+        if len(self.vehicles) == 2 and self.vehicles[0].id == self.vehicles[1].id:
             raise ValueError(f"vehicles: both entries name {self.vehicles[0].id!r}; name two")
         return self
 
@@ -159,17 +226,24 @@ class SolveSection(Strict):
 class EdrRecord(Strict):
     """One event-data-recorder reading: pre-crash speed and/or delta-V, each with its error.
 
-    ``speed`` is taken as the speed at impact (the last pre-crash sample); ``delta_v`` is the
-    recorded change of the longitudinal velocity (signed, negative when the vehicle slows, as the
-    recorders report it) or, with ``delta_v_component = "magnitude"``, of the whole velocity.
+    ``speed`` is the last pre-crash sample, ``sample_time`` seconds before the impact; where the
+    vehicle braked at ``braking_deceleration`` (a fraction of g) after that sample, the impact
+    speed is the sample less ``braking_deceleration * g * sample_time`` (both default 0: the
+    sample is the impact speed). ``delta_v`` is the recorded change of the longitudinal velocity
+    (signed, negative when the vehicle slows, as the recorders report it) or, with
+    ``delta_v_component = "magnitude"``, of the whole velocity, at the module's ``position``
+    (forward, right of the CG): the CG's change plus the change of yaw rate times the arm.
     """
 
     vehicle: str
     speed: Velocity | None = None
     speed_sd: PositiveSpeed = 1.5 * MPH
+    sample_time: _Duration = 0.0
+    braking_deceleration: _Deceleration = 0.0
     delta_v: Velocity | None = None
     delta_v_sd: PositiveSpeed = 2.0 * MPH
     delta_v_component: Literal["longitudinal", "magnitude"] = "longitudinal"
+    position: tuple[OnVehicle, OnVehicle] = (0.0, 0.0)
     source: str = ""
 
     @model_validator(mode="after")

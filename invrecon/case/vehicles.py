@@ -144,25 +144,34 @@ class PublishedRestSpec(Strict):
     note: str = ""
 
 
+SPIN_OUT_FIELDS = ("cg_to_front_axle", "cg_to_rear_axle", "cg_height", "tires")
+"""Vehicle fields that only the spin-out models use (with the tracks): optional in a case that
+runs only crush or impact analyses, required when a trajectory, SPIN2 or a solve to rest runs."""
+
+
 class VehicleSpec(Strict):
-    """One vehicle: what a reconstructionist measures or looks up."""
+    """One vehicle: what a reconstructionist measures or looks up.
+
+    The axle distances, tracks, CG height and tires are needed only by the models that run the
+    vehicle to rest (:data:`SPIN_OUT_FIELDS`); :meth:`require_chassis` names those missing.
+    """
 
     id: Annotated[str, Field(pattern=r"^[A-Za-z0-9_.-]+$")]
     name: str = ""
     mass: _Mass | None = None
     weight: _Weight | None = None
     yaw_inertia: _YawInertia
-    cg_to_front_axle: _Dimension
-    cg_to_rear_axle: _Dimension
+    cg_to_front_axle: _Dimension | None = None
+    cg_to_rear_axle: _Dimension | None = None
     track: _Across | None = None
     front_track: _Across | None = None
     rear_track: _Across | None = None
-    cg_height: _CgHeight
+    cg_height: _CgHeight | None = None
     length: _Dimension
     width: _Across
     cg_to_front: _Dimension
     roll_couple_distribution: Fraction = 0.5
-    tires: TireSpec
+    tires: TireSpec | None = None
     wheels: WheelsSpec = WheelsSpec()
     aerodynamics: AerodynamicsSpec | None = None
     separation: SeparationSpec | None = None
@@ -177,19 +186,19 @@ class VehicleSpec(Strict):
             problems.append("give exactly one of mass or weight")
         if self.track is not None and (self.front_track or self.rear_track):
             problems.append("give track, or front_track and rear_track, not both")
-        if self.track is None and (self.front_track is None or self.rear_track is None):
+        if self.track is None and (self.front_track is None) != (self.rear_track is None):
             problems.append("give track, or both front_track and rear_track")
         if self.cg_to_front >= self.length:
             problems.append(
                 f"cg_to_front = {self.cg_to_front:.4g} m is not less than length = "
                 f"{self.length:.4g} m: the CG must lie inside the body"
             )
-        if self.cg_to_front_axle >= self.cg_to_front:
+        if self.cg_to_front_axle is not None and self.cg_to_front_axle >= self.cg_to_front:
             problems.append(
                 f"cg_to_front_axle = {self.cg_to_front_axle:.4g} m is not less than cg_to_front = "
                 f"{self.cg_to_front:.4g} m: the front axle must lie inside the body"
             )
-        if self.cg_to_rear_axle >= self.length - self.cg_to_front:
+        if self.cg_to_rear_axle is not None and self.cg_to_rear_axle >= self.length - self.cg_to_front:
             problems.append(
                 f"cg_to_rear_axle = {self.cg_to_rear_axle:.4g} m is not less than the CG-to-rear "
                 f"distance {self.length - self.cg_to_front:.4g} m: the rear axle must lie inside"
@@ -206,9 +215,27 @@ class VehicleSpec(Strict):
     @property
     def tracks(self) -> tuple[float, float]:
         """(front, rear) track widths [m], from ``track`` or ``front_track`` and ``rear_track``."""
+        self.require_chassis("the track widths")
         if self.track is not None:
             return self.track, self.track
         return self.front_track, self.rear_track
+
+    def missing_chassis(self) -> list[str]:
+        """The fields a spin-out (tire forces, load transfer, SPIN2) needs that this vehicle lacks."""
+        missing = [name for name in SPIN_OUT_FIELDS if getattr(self, name) is None]
+        if self.track is None and self.front_track is None:
+            missing.append("track (or front_track and rear_track)")
+        return missing
+
+    def require_chassis(self, purpose: str) -> None:
+        """Raise ValueError naming the missing spin-out fields, if any, for ``purpose``."""
+        missing = self.missing_chassis()
+        if missing:
+            fields = ", ".join(f"vehicles (id {self.id!r}).{name}" for name in missing)
+            raise ValueError(
+                f"{fields}: missing; {purpose} needs them (a crush or impact analysis runs without "
+                "them, a spin-out does not)"
+            )
 
     @property
     def wheel_list(self) -> tuple[WheelSpec, WheelSpec, WheelSpec, WheelSpec]:

@@ -68,7 +68,9 @@ def finite(value: float) -> float:
 UnitsOption = Annotated[
     str,
     typer.Option(
-        "--units", help="Units of tables and figures: us (ft, mph, lb) or si (m, km/h, kg); JSON is SI."
+        "--units",
+        envvar="INVRECON_UNITS",
+        help="Units of tables and figures: us (ft, mph, lb) or si (m, km/h, kg); JSON is SI.",
     ),
 ]
 

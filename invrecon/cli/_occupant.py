@@ -5,7 +5,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from invrecon.units import FOOT, STANDARD_GRAVITY
+from invrecon.report.units import US, UnitSystem
+from invrecon.units import STANDARD_GRAVITY
 
 
 def _occupant_range(vehicle):
@@ -33,20 +34,18 @@ def occupant_record(vehicle) -> dict[str, Any]:
     }
 
 
-def occupant_line(vehicle_id: str, vehicle) -> str:
-    """One line for people: the OIV (ft/s) and ridedown (g) of each direction with their ranges."""
+def occupant_line(vehicle_id: str, vehicle, units: UnitSystem = US) -> str:
+    """One line for people: the OIV (ft/s or m/s) and ridedown (g) of each direction with their
+    ranges, in ``units``."""
     occupant = _occupant_range(vehicle)
     velocity, ridedown = occupant.impact_velocity, occupant.ridedown_acceleration
 
-    def text(pair, k, factor, decimals):
-        return (
-            f"{pair.value[k] / factor:.{decimals}f} "
-            f"[{pair.lo[k] / factor:.{decimals}f}, {pair.hi[k] / factor:.{decimals}f}]"
-        )
+    def text(pair, k, kind, decimals=None):
+        value, low, high = (units.number(kind, v[k], decimals) for v in (pair.value, pair.lo, pair.hi))
+        return f"{value} [{low}, {high}] {units.label(kind)}"
 
     shortest, longest = (1e3 * d for d in occupant.duration)
-    oiv = f"OIV x {text(velocity, 0, FOOT, 1)} ft/s, y {text(velocity, 1, FOOT, 1)} ft/s"
-    g = STANDARD_GRAVITY
-    rides = f"ridedown x {text(ridedown, 0, g, 1)} g, y {text(ridedown, 1, g, 1)} g"
+    oiv = f"OIV x {text(velocity, 0, 'occupant_velocity')}, y {text(velocity, 1, 'occupant_velocity')}"
+    rides = f"ridedown x {text(ridedown, 0, 'acceleration', 1)}, y {text(ridedown, 1, 'acceleration', 1)}"
     pulse = f"{occupant.shape} pulse of {shortest:.0f} to {longest:.0f} ms"
     return f"occupant, {vehicle_id}: {oiv}; {rides} ({pulse})"

@@ -13,13 +13,16 @@ from invrecon.cli._common import (
     JsonOption,
     PlotOption,
     SpinOutVehicleOption,
+    UnitsOption,
     fail,
     finite,
     print_json,
     read_case,
+    read_units,
     stdout,
     warn,
 )
+from invrecon.cli._responses import plot_units, response_unit
 
 FactorsOption = Annotated[
     Path,
@@ -50,8 +53,10 @@ def doe(
         bool,
         typer.Option("--gradients/--no-gradients", help="Add the JAX gradient sensitivities at the case."),
     ] = True,
+    units: UnitsOption = "us",
 ) -> None:
     """Run a two-level design of experiments on the spin-out: effects, ANOVA, aliases, gradients."""
+    system = read_units(units)
     from invrecon.uncertainty.doe import ALPHA, generated_design, read_design
     from invrecon.uncertainty.factors import read_factors
     from invrecon.uncertainty.spin_out import RESPONSES, spin_out_study
@@ -109,7 +114,14 @@ def doe(
     if plot is not None:
         from invrecon.uncertainty.plots import plot_effects
 
-        plot_effects(chosen, study.trials, study.analyses, plot, study.gradient_effects or None)
+        plot_effects(
+            chosen,
+            study.trials,
+            study.analyses,
+            plot,
+            study.gradient_effects or None,
+            plot_units(system, study.trials),
+        )
     if json_output:
         print_json(payload)
         return
@@ -119,18 +131,24 @@ def doe(
         f"{resolution if resolution is not None else 'full'}, "
         f"{'orthogonal' if structure.orthogonal else 'NOT orthogonal'}"
     )
+    labels = []
     for name in RESPONSES:
         analysis = study.analyses[name]
-        table = Table(title=f"{name}: effects (low to high); most significant {analysis.most_significant}")
+        title, label, size = response_unit(system, name)
+        labels.append(label)
+        table = Table(
+            title=f"{title} ({label}): effects (low to high); most significant {analysis.most_significant}"
+        )
         for column in ("factor", "effect", "p", *(("gradient",) if gradients else ())):
             table.add_column(column, justify="left" if column == "factor" else "right")
         for factor in chosen.factors:
             star = " *" if factor in analysis.significant else ""
-            cells = [factor, f"{analysis.effects[factor]:.3f}{star}", f"{analysis.p_values[factor]:.2g}"]
+            effect = analysis.effects[factor] / size
+            cells = [factor, f"{effect:.3f}{star}", f"{analysis.p_values[factor]:.2g}"]
             if gradients:
-                cells.append(f"{study.gradient_effects[name][factor]:.3f}")
+                cells.append(f"{study.gradient_effects[name][factor] / size:.3f}")
             table.add_row(*cells)
         stdout.print(table)
-    stdout.print(f"* p < {ALPHA}; effects in the response's unit (m, m, deg)")
+    stdout.print(f"* p < {ALPHA}; effects in the response's unit ({', '.join(labels)})")
     if plot is not None:
         stdout.print(f"effects plot written to {plot}")

@@ -46,6 +46,8 @@ def impact(
     except ValueError as err:
         raise fail(f"{case}: {err}") from None
     ids = [entry.id for entry in spec.impact.vehicles]
+    # A fixed object ([[objects]]) does not move: no velocity, delta-V or PDOF of its own is reported.
+    fixed = {vehicle_id: spec.fixed_object(vehicle_id) for vehicle_id in ids if spec.fixed_object(vehicle_id)}
     payload = {
         "vehicles": {
             vehicle_id: {
@@ -57,6 +59,7 @@ def impact(
                 "clock": int(result.clock[i]),
             }
             for i, vehicle_id in enumerate(ids)
+            if vehicle_id not in fixed
         },
         "impulse_Ns": [finite(p) for p in result.impulse],
         "energy_loss_J": {
@@ -67,6 +70,8 @@ def impact(
         "mu0": finite(result.critical_impulse_ratio),
         "mu": finite(result.impulse_ratio),
     }
+    for vehicle_id, item in fixed.items():
+        payload["fixed_partner"] = {"id": vehicle_id, "kind": item.kind, "name": item.name}
     if plot is not None:
         from invrecon.report.impact_diagram import plot_impact
 
@@ -88,6 +93,9 @@ def impact(
     for column in columns:
         table.add_column(column, justify="right")
     for i, vehicle_id in enumerate(ids):
+        if vehicle_id in fixed:
+            table.add_row(vehicle_id, "fixed", *["-"] * (len(columns) - 2))
+            continue
         long, lat = (system.number("speed", float(x), 2) for x in result.delta_v_components[i])
         table.add_row(
             vehicle_id,

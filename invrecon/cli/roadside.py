@@ -10,9 +10,9 @@ from typing import Annotated, Any
 import typer
 from rich.table import Table
 
-from invrecon.cli._common import JsonOption, fail, print_json, stdout
+from invrecon.cli._common import JsonOption, UnitsOption, fail, print_json, read_units, stdout
 from invrecon.cli._quantity import non_negative, positive, quantity, weight
-from invrecon.units import DEGREE, FOOT, INCH, MPH, POUND_FORCE, STANDARD_GRAVITY
+from invrecon.units import STANDARD_GRAVITY
 
 roadside_app = typer.Typer(
     help="Roadside hardware: attenuators, sand barrels, breakaway supports, poles, barriers, posts.",
@@ -107,37 +107,26 @@ def _stop_payload(model: str, result, limits: tuple[str, Any, str]) -> dict[str,
     }
 
 
-def _stop_rows(payload: dict[str, Any]) -> list[tuple[str, str]]:
+def _stop_rows(payload: dict[str, Any], units) -> list[tuple[str, str]]:
     limits = payload["limits"]
+    judged = (
+        f"{units.text('occupant_velocity', limits['delta_v_mps'], trim=True)}, "
+        f"{units.text('acceleration', limits['ridedown_g'] * STANDARD_GRAVITY, trim=True)}"
+    )
     return [
-        ("delta-V at occupant impact", _speed(payload["delta_v_mps"])),
-        ("occupant impact time", _seconds(payload["impact_time_s"])),
-        ("ridedown", f"{payload['ridedown_g']:.2f} g"),
-        ("deflection", _length(payload["deflection_m"])),
-        ("peak force", _force(payload["peak_force_n"])),
-        ("stopping time", _seconds(payload["stopping_time_s"])),
-        (
-            f"judged against ({limits['values']})",
-            f"{limits['delta_v_mps'] / FOOT:.0f} ft/s, {limits['ridedown_g']:.0f} g",
-        ),
+        ("delta-V at occupant impact", units.text("occupant_velocity", payload["delta_v_mps"])),
+        ("occupant impact time", _seconds(units, payload["impact_time_s"])),
+        ("ridedown", units.text("acceleration", payload["ridedown_g"] * STANDARD_GRAVITY)),
+        ("deflection", units.text("length", payload["deflection_m"])),
+        ("peak force", units.text("force", payload["peak_force_n"])),
+        ("stopping time", _seconds(units, payload["stopping_time_s"])),
+        (f"judged against ({limits['values']})", judged),
         ("passes", "pass" if payload["passes"] else "fail"),
     ]
 
 
-def _speed(value: float | None) -> str:
-    return "-" if value is None else f"{value:.3f} m/s ({value / FOOT:.1f} ft/s, {value / MPH:.1f} mph)"
-
-
-def _length(value: float | None) -> str:
-    return "-" if value is None else f"{value:.3f} m ({value / FOOT:.2f} ft)"
-
-
-def _force(value: float | None) -> str:
-    return "-" if value is None else f"{value:,.0f} N ({value / POUND_FORCE:,.0f} lb)"
-
-
-def _seconds(value: float | None) -> str:
-    return "-" if value is None else f"{value:.4f} s"
+def _seconds(units, value: float | None) -> str:
+    return units.text("time", value, 4)
 
 
 def _show(title: str, payload: dict[str, Any], rows: list[tuple[str, str]], json_output: bool) -> None:
@@ -170,8 +159,10 @@ def attenuator(
     flail_distance: FlailOption = "2 ft",
     limits: LimitsOption = "design",
     json_output: JsonOption = False,
+    units: UnitsOption = "us",
 ) -> None:
     """A vehicle stopped by a constant-force attenuator, with damping if given (seed 000, section 8a)."""
+    system = read_units(units)
     from invrecon.config import enable_float64
     from invrecon.models.roadside import constant_force_attenuator, damped_attenuator
 
@@ -188,7 +179,7 @@ def attenuator(
         result = damped_attenuator(mass, impact_speed, retarding, coefficient, flail, limits=values)
         model = "constant force with damping (seed 000, eqs. 122-125)"
     payload = _stop_payload(model, result, (limits, values, description))
-    _show(f"Attenuator: {model}", payload, _stop_rows(payload), json_output)
+    _show(f"Attenuator: {model}", payload, _stop_rows(payload, system), json_output)
 
 
 @roadside_app.command("shaped-attenuator")
@@ -207,8 +198,10 @@ def shaped_attenuator(
     flail_distance: FlailOption = "2 ft",
     limits: LimitsOption = "design",
     json_output: JsonOption = False,
+    units: UnitsOption = "us",
 ) -> None:
     """A vehicle stopped by a constant-then-rising force (seed 000, section 8a(2), Figure 57)."""
+    system = read_units(units)
     from invrecon.config import enable_float64
     from invrecon.models.roadside import shaped_force_attenuator
 
@@ -222,7 +215,7 @@ def shaped_attenuator(
     result = shaped_force_attenuator(mass, impact_speed, force, plateau, slope, flail, limits=values)
     model = "shaped force-deflection attenuator (seed 000, section 8a(2))"
     payload = _stop_payload(model, result, (limits, values, description))
-    _show(f"Attenuator: {model}", payload, _stop_rows(payload), json_output)
+    _show(f"Attenuator: {model}", payload, _stop_rows(payload, system), json_output)
 
 
 def _sand_masses(text: str) -> list[float]:
@@ -256,8 +249,10 @@ def sand_barrels(
     flail_distance: FlailOption = "2 ft",
     limits: LimitsOption = "design",
     json_output: JsonOption = False,
+    units: UnitsOption = "us",
 ) -> None:
     """A head-on impact into a sand-barrel array, row by row (seed 000, section 8b, Tables 13-16)."""
+    system = read_units(units)
     import numpy as np
 
     from invrecon.config import enable_float64
@@ -287,8 +282,12 @@ def sand_barrels(
         }
         for k in range(len(masses))
     ]
-    rows = _stop_rows(payload) + [
-        (f"row {k + 1} exit speed", f"{row['exit_speed_mps'] / MPH:.1f} mph, {row['deceleration_g']:.1f} g")
+    rows = _stop_rows(payload, system) + [
+        (
+            f"row {k + 1} exit speed",
+            f"{system.text('speed', row['exit_speed_mps'])}, "
+            f"{system.text('acceleration', row['deceleration_g'] * STANDARD_GRAVITY, 1)}",
+        )
         for k, row in enumerate(payload["rows"])
     ]
     _show(f"Attenuator: {model}", payload, rows, json_output)
@@ -331,8 +330,10 @@ def breakaway(
         str, typer.Option("--separation-ratio", help="Struck point's speed at separation over the vehicle's.")
     ] = "1.1",
     json_output: JsonOption = False,
+    units: UnitsOption = "us",
 ) -> None:
     """The three-phase delta-V of breaking a support away (seed 000, section 9, eqs. 139-168)."""
+    system = read_units(units)
     from invrecon.config import enable_float64
     from invrecon.models.occupant import NCHRP230_DESIGN_SIGN_AND_LUMINAIRE_SUPPORTS
     from invrecon.models.roadside import (
@@ -385,14 +386,17 @@ def breakaway(
         },
     }
     rows = [
-        ("delta-V", _speed(payload["delta_v_mps"])),
-        ("  crush to the breakaway force", _speed(payload["crush_delta_v_mps"])),
-        ("  fracture", _speed(payload["fracture_delta_v_mps"])),
-        ("  pushing the support", _speed(payload["push_delta_v_mps"])),
-        ("fracture energy", f"{energy:,.0f} J ({energy / (POUND_FORCE * FOOT):,.0f} ft lb)"),
-        ("contact duration", _seconds(payload["contact_duration_s"])),
+        ("delta-V", system.text("occupant_velocity", payload["delta_v_mps"], 2)),
+        ("  crush to the breakaway force", system.text("occupant_velocity", payload["crush_delta_v_mps"], 2)),
+        ("  fracture", system.text("occupant_velocity", payload["fracture_delta_v_mps"], 2)),
+        ("  pushing the support", system.text("occupant_velocity", payload["push_delta_v_mps"], 2)),
+        ("fracture energy", system.text("energy", energy)),
+        ("contact duration", _seconds(system, payload["contact_duration_s"])),
         ("stopped before breakaway", str(payload["stopped"])),
-        ("passes (15 ft/s)", "pass" if payload["passes"] else "fail"),
+        (
+            f"passes ({system.text('occupant_velocity', design.impact_velocity, trim=True)})",
+            "pass" if payload["passes"] else "fail",
+        ),
     ]
     _show("Breakaway support", payload, rows, json_output)
 
@@ -403,8 +407,10 @@ def pole(
     speed: SpeedOption,
     stiffness: CrushStiffnessOption = "18000 lbf/ft",
     json_output: JsonOption = False,
+    units: UnitsOption = "us",
 ) -> None:
     """A central impact on a rigid pole, the vehicle's front a linear spring (seed 000, eqs. 8-12)."""
+    system = read_units(units)
     from invrecon.config import enable_float64
     from invrecon.models.roadside import rigid_pole_impact
 
@@ -420,10 +426,10 @@ def pole(
         "natural_frequency_rad_s": float(result.natural_frequency),
     }
     rows = [
-        ("largest crush", _length(payload["max_crush_m"])),
-        ("time to largest crush", _seconds(payload["time_to_max_crush_s"])),
-        ("peak force", _force(payload["peak_force_n"])),
-        ("natural frequency", f"{payload['natural_frequency_rad_s']:.2f} rad/s"),
+        ("largest crush", system.text("length", payload["max_crush_m"])),
+        ("time to largest crush", _seconds(system, payload["time_to_max_crush_s"])),
+        ("peak force", system.text("force", payload["peak_force_n"])),
+        ("natural frequency", system.text("angular_frequency", payload["natural_frequency_rad_s"])),
     ]
     _show("Rigid pole", payload, rows, json_output)
 
@@ -450,8 +456,10 @@ def barrier(
         str, typer.Option("--deflection", help="Dynamic deflection of the barrier.")
     ] = "0 ft",
     json_output: JsonOption = False,
+    units: UnitsOption = "us",
 ) -> None:
     """The Olson model of a vehicle redirected by a longitudinal barrier (seed 000, eqs. 169-182)."""
+    system = read_units(units)
     from invrecon.config import enable_float64
     from invrecon.models.roadside import olson_barrier, validate_olson_barrier
 
@@ -483,13 +491,13 @@ def barrier(
         "travel_along_rail_m": float(result.travel_along_rail),
     }
     rows = [
-        ("lateral acceleration (average)", f"{payload['lateral_acceleration_g']:.2f} g"),
-        ("time to parallel", _seconds(payload["time_to_parallel_s"])),
-        ("speed when parallel", _speed(payload["exit_speed_mps"])),
+        ("lateral acceleration (average)", system.text("acceleration", float(result.lateral_acceleration))),
+        ("time to parallel", _seconds(system, payload["time_to_parallel_s"])),
+        ("speed when parallel", system.text("speed", payload["exit_speed_mps"])),
         ("energy lost", f"{100.0 * payload['energy_loss_fraction']:.1f} %"),
-        ("lateral displacement of the CG", _length(payload["lateral_displacement_m"])),
-        ("lateral force", _force(payload["lateral_force_n"])),
-        ("travel along the rail", _length(payload["travel_along_rail_m"])),
+        ("lateral displacement of the CG", system.text("length", payload["lateral_displacement_m"])),
+        ("lateral force", system.text("force", payload["lateral_force_n"])),
+        ("travel along the rail", system.text("length", payload["travel_along_rail_m"])),
     ]
     _show("Longitudinal barrier (Olson)", payload, rows, json_output)
 
@@ -527,8 +535,10 @@ def rollover(
         ),
     ] = None,
     json_output: JsonOption = False,
+    units: UnitsOption = "us",
 ) -> None:
     """Wheel lift and the critical speeds for rollover at a barrier (seed 000, eqs. 183-197)."""
+    system = read_units(units)
     from invrecon.config import enable_float64
     from invrecon.models.roadside import barrier_rollover, wheel_lift_acceleration
 
@@ -559,10 +569,10 @@ def rollover(
         "rail_radius_of_gyration_m": float(result.rail_radius_of_gyration),
     }
     rows = [
-        ("wheel lift at", "-" if lift is None else f"{payload['wheel_lift_g']:.2f} g"),
-        ("roll rate", f"{payload['roll_rate_rad_s']:.2f} rad/s"),
-        ("critical speed, roll to the road side", _speed(roadside)),
-        ("critical speed, roll over the rail", _speed(over)),
+        ("wheel lift at", system.text("acceleration", lift)),
+        ("roll rate", system.text("angular_velocity", payload["roll_rate_rad_s"])),
+        ("critical speed, roll to the road side", system.text("speed", roadside)),
+        ("critical speed, roll over the rail", system.text("speed", over)),
         ("rolls to the road side", str(payload["rolls_to_roadside"])),
         ("rolls over the rail", str(payload["rolls_over_rail"])),
     ]
@@ -583,8 +593,10 @@ def post(
     ] = "1.5 ft",
     points: Annotated[int, typer.Option("--points", help="Depths at which to list the distributions.")] = 7,
     json_output: JsonOption = False,
+    units: UnitsOption = "us",
 ) -> None:
     """A rigid guardrail post in soil of linearly rising stiffness (seed 000, section 7b, eqs. 94-113)."""
+    system = read_units(units)
     import numpy as np
 
     from invrecon.config import enable_float64
@@ -617,21 +629,20 @@ def post(
         "shear_n": np.asarray(result.shear).tolist(),
         "loading_n_per_m": np.asarray(result.loading).tolist(),
     }
-    foot_pound = POUND_FORCE * FOOT
-    ground = payload["ground_displacement_m"]
     rows = [
-        ("ground-line displacement", f"{ground * 1e3:.2f} mm ({ground / INCH:.3f} in)"),
-        ("rotation", f"{payload['rotation_rad'] / DEGREE:.3f} deg"),
-        ("centre of rotation, depth", _length(payload["rotation_centre_depth_m"])),
+        ("ground-line displacement", system.text("deflection", payload["ground_displacement_m"])),
+        ("rotation", system.text("angle", payload["rotation_rad"], 3)),
+        ("centre of rotation, depth", system.text("length", payload["rotation_centre_depth_m"])),
         (
             "largest moment",
-            f"{payload['max_moment_nm']:,.0f} N m ({payload['max_moment_nm'] / foot_pound:,.0f} ft lb) at "
-            f"{payload['max_moment_depth_m'] / FOOT:.2f} ft",
+            f"{system.text('moment', payload['max_moment_nm'])} at "
+            f"{system.text('length', payload['max_moment_depth_m'])}",
         ),
         (
             "largest shear",
-            f"{_force(payload['max_shear_n'])} at {payload['max_shear_depth_m'] / FOOT:.2f} ft",
+            f"{system.text('force', payload['max_shear_n'])} at "
+            f"{system.text('length', payload['max_shear_depth_m'])}",
         ),
-        ("soil pressure at the toe", f"{payload['bottom_pressure_pa']:,.0f} Pa"),
+        ("soil pressure at the toe", system.text("pressure", payload["bottom_pressure_pa"])),
     ]
     _show("Guardrail post", payload, rows, json_output)

@@ -13,14 +13,16 @@ from rich.table import Table
 from invrecon.cli._common import (
     EXIT_NOT_CONVERGED,
     JsonOption,
+    UnitsOption,
     fail,
     print_json,
     read_case,
+    read_units,
     stdout,
     warn,
 )
 from invrecon.cli._quantity import positive, quantity
-from invrecon.units import DEGREE, FOOT, STANDARD_GRAVITY
+from invrecon.units import DEGREE, STANDARD_GRAVITY
 
 DEFAULT_SHAPE = "half-sine"
 DEFAULT_DURATION = "0.1 s"
@@ -105,12 +107,14 @@ def severity(
     design: DesignOption = "redirectional-barriers",
     json_output: JsonOption = False,
     plot: SeverityPlotOption = None,
+    units: UnitsOption = "us",
 ) -> None:
     """Occupant impact velocity, ridedown, HIC, SI and NCHRP 230 verdicts of a crash pulse.
 
     The pulse comes from --delta-v (with --pdof, --duration, --pulse), from each vehicle of a solved
     --case, or from --pulse-csv.
     """
+    system = read_units(units)
     sources = {"--delta-v": delta_v, "--case": case, "--pulse-csv": pulse_csv}
     given = [name for name, value in sources.items() if value is not None]
     if len(given) != 1:
@@ -167,7 +171,7 @@ def severity(
     if plot is not None:
         from invrecon.report.severity import plot_pulses
 
-        plot_pulses([panel for panel, _ in panels], plot)
+        plot_pulses([panel for panel, _ in panels], plot, system)
     if json_output:
         if case is not None:
             print_json({"vehicles": {panel.title: record for panel, record in panels}})
@@ -175,7 +179,7 @@ def severity(
             print_json(panels[0][1])
         return
     for panel, record in panels:
-        stdout.print(_table(panel.title, record))
+        stdout.print(_table(panel.title, record, system))
     if plot is not None:
         stdout.print(f"pulse and occupant motion written to {plot}")
 
@@ -353,34 +357,38 @@ def _record(criteria, start_time: float, source: dict[str, Any], design: str) ->
     }
 
 
-def _table(title: str, record: dict[str, Any]) -> Table:
-    """The criteria of one record for people: value, limit and design value, each verdict beside it."""
+def _table(title: str, record: dict[str, Any], units) -> Table:
+    """The criteria of one record for people, in ``units``: value, limit and design value, each
+    verdict beside it."""
     table = Table(title=f"Occupant severity (NCHRP 230): {title}")
     for column in ("criterion", "value", "limit", "design"):
         table.add_column(column, justify="right")
     limits, design = record["limits"], record["design"]
-    for k, direction in enumerate(("x", "y")):
-        speed = record["oiv_mps"][k]
-        limit, value = limits["oiv_mps"][k], design["oiv_mps"][k]
-        table.add_row(
-            f"OIV {direction}",
-            f"{speed:.2f} m/s ({speed / FOOT:.1f} ft/s)",
-            f"{limit / FOOT:.0f} ft/s {_verdict(speed, limit)}",
-            "-" if value is None else f"{value / FOOT:.0f} ft/s {_verdict(speed, value)}",
-        )
-    for k, direction in enumerate(("x", "y")):
-        ridedown = record["ridedown_g"][k]
-        limit, value = limits["ridedown_g"][k], design["ridedown_g"][k]
-        table.add_row(
-            f"ridedown {direction}",
-            f"{ridedown:.2f} g",
-            f"{limit:.0f} g {_verdict(ridedown, limit)}",
-            "-" if value is None else f"{value:.0f} g {_verdict(ridedown, value)}",
-        )
+    rows = (
+        ("OIV", "occupant_velocity", "oiv_mps", 1.0),
+        ("ridedown", "acceleration", "ridedown_g", STANDARD_GRAVITY),
+    )
+    for name, kind, key, size in rows:
+        for k, direction in enumerate(("x", "y")):
+            value, limit, design_value = record[key][k], limits[key][k], design[key][k]
+            table.add_row(
+                f"{name} {direction}",
+                units.text(kind, value * size),
+                _judged(units, kind, size, value, limit),
+                _judged(units, kind, size, value, design_value),
+            )
     t1, t2 = record["hic_window_s"]
     table.add_row("HIC", f"{record['hic']:.1f} ({1e3 * t1:.1f}-{1e3 * t2:.1f} ms)", "", "")
     table.add_row("SI", f"{record['si']:.1f}", "", "")
     return table
+
+
+def _judged(units, kind: str, size: float, value: float, limit: float | None) -> str:
+    """``limit`` in ``units`` and the verdict on ``value`` (``"40 ft/s pass"``; both in the record's
+    unit, ``size`` in SI); ``-`` for no limit."""
+    if limit is None:
+        return "-"
+    return f"{units.text(kind, limit * size, trim=True)} {_verdict(value, limit)}"
 
 
 def _verdict(value: float, limit: float) -> str:

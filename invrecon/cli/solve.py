@@ -54,6 +54,10 @@ def result_payload(result) -> dict:
             "separation_velocity_mps": list(v.separation_velocity),
             "separation_yaw_rate_deg_s": v.separation_yaw_rate * degrees,
             "separation_speed_mps": v.separation.speed.as_dict() if v.separation is not None else None,
+            "separation_velocity_x_mps": v.separation.velocity_x.as_dict() if v.separation else None,
+            "separation_velocity_y_mps": v.separation.velocity_y.as_dict() if v.separation else None,
+            "separation_yaw_rate_deg_per_s": v.separation.yaw_rate.as_dict(degrees) if v.separation else None,
+            "skid_start_speed_mps": v.skid_start_speed.as_dict() if v.skid_start_speed is not None else None,
             "occupant": occupant_record(v),
             "rest_fit": None
             if v.rest_predicted is None or v.rest_measured is None
@@ -86,6 +90,7 @@ def result_payload(result) -> dict:
         "vehicles": vehicles,
         "unknowns": {name: e.as_dict() for name, e in result.unknowns.items()},
         "large_residuals": result.large_residuals,
+        "misfit": result.misfit.as_dict() if result.misfit is not None else None,
         "warnings": list(result.warnings),
         "crash3": crash3,
         "iterations": result.iterations,
@@ -98,6 +103,16 @@ ReportOption = Annotated[
     Path | None,
     typer.Option("--report", help="Write the reconstruction report to this HTML file (docs/report.md)."),
 ]
+
+
+def _misfit_line(misfit) -> str:
+    """The fit to the evidence in one line (the exit code depends only on residuals beyond 4 sd)."""
+    text = f"misfit: chi-square {misfit.chi_square:.3g} of {misfit.residuals} weighted residuals"
+    if misfit.p_value is not None:
+        text += f" on {misfit.degrees_of_freedom} degrees of freedom (p = {misfit.p_value:.2g})"
+    if misfit.largest is not None:
+        text += f"; largest {misfit.largest} = {misfit.largest_value:+.2f} sd"
+    return text
 
 
 def _speed(units, estimate) -> str:
@@ -131,6 +146,13 @@ def solve(
     compiling = None
     try:
         problem = build_problem(spec)
+        if problem.structure.fixed_partner is not None and (report is not None or plot is not None):
+            option = "--plot" if plot is not None else "--report"
+            raise ValueError(
+                f"{option}: the scale diagram and the report draw two vehicles to rest; a case against "
+                f"a fixed object ({problem.vehicle_ids[problem.structure.fixed_partner]!r}) is solved "
+                "without them: leave out --plot and --report (invrecon impact --plot draws the impact)"
+            )
         if report is not None or plot is not None:
             from invrecon.report.fit import compile_in_background
 
@@ -178,7 +200,13 @@ def solve(
             table.add_row(vid, *row, _speed(system, v.ees))
         stdout.print(table)
         for vid, v in result.vehicles.items():
-            stdout.print(occupant_line(vid, v), highlight=False)
+            stdout.print(occupant_line(vid, v, system), highlight=False)
+            if v.skid_start_speed is not None:
+                stdout.print(
+                    f"{vid}: speed at the start of the pre-impact skid marks "
+                    f"{_speed(system, v.skid_start_speed)} {speed}",
+                    highlight=False,
+                )
         unknowns = Table(title="Unknowns (SI, 95 % interval)")
         for column in ("unknown", "value", "95 % interval"):
             unknowns.add_column(column, justify="right")
@@ -187,9 +215,12 @@ def solve(
             unknowns.add_row(name, f"{e.value:.4g}", interval)
         stdout.print(unknowns)
         if result.crash3 is not None and method != "crash3":
-            speeds = ", ".join(system.number("speed", s) for s in result.crash3.impact_speed)
+            first = result.crash3.impact_speed
+            speeds = ", ".join(system.number("speed", first[i]) for i, _ in problem.moving)
             stdout.print(f"crash3 first estimate ({result.crash3.method}): {speeds} {system.label('speed')}")
         stdout.print(result.message, highlight=False)
+        if result.misfit is not None:
+            stdout.print(_misfit_line(result.misfit), highlight=False)
         if plot is not None:
             stdout.print(f"scale diagram written to {plot}")
         if written is not None:

@@ -14,14 +14,17 @@ from invrecon.cli._common import (
     JsonOption,
     PlotOption,
     SpinOutVehicleOption,
+    UnitsOption,
     fail,
     finite,
     print_json,
     read_case,
+    read_units,
     stderr,
     stdout,
     warn,
 )
+from invrecon.cli._responses import plot_units, response_unit
 
 
 def sweep(
@@ -40,8 +43,10 @@ def sweep(
     json_output: JsonOption = False,
     plot: PlotOption = None,
     vehicle: SpinOutVehicleOption = None,
+    units: UnitsOption = "us",
 ) -> None:
     """Monte Carlo of the spin-out: rest position and rotation over the inputs' uncertainty."""
+    system = read_units(units)
     from invrecon.uncertainty.factors import read_correlations, read_factors
     from invrecon.uncertainty.monte_carlo import spin_out_sweep
 
@@ -88,7 +93,7 @@ def sweep(
     if plot is not None:
         from invrecon.uncertainty.plots import plot_sweep
 
-        plot_sweep(result.outputs, plot)
+        plot_sweep(result.outputs, plot, display=plot_units(system, result.outputs))
     if json_output:
         print_json(payload)
         return
@@ -96,7 +101,10 @@ def sweep(
     for column in ("output", "mean", "sd", "2.5 %", "97.5 %"):
         table.add_column(column, justify="right")
     for name, stats in summary.items():
-        table.add_row(name, *(f"{stats[k]:.3f}" for k in ("mean", "sd", "q025", "q975")))
+        title, label, size = response_unit(system, name)
+        table.add_row(
+            f"{title} ({label})", *(f"{stats[k] / size:.3f}" for k in ("mean", "sd", "q025", "q975"))
+        )
     stdout.print(table)
     if plot is not None:
         stdout.print(f"histograms written to {plot}")

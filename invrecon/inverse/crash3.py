@@ -13,6 +13,12 @@ directions. Where those are too close to parallel (condition number above
 impact speed is instead its separation velocity less its damage-only delta-V (seed 001, eqs. 35, 36,
 with restitution) along the principal direction of force, projected on its approach direction. The
 damage-only delta-V is reported beside it whenever both vehicles have crush profiles.
+
+Against a fixed object (``[[objects]]``: a rigid barrier, a pole) momentum is not conserved (the
+object takes it): only the vehicle's separation velocity is found (SPIN2 and the trajectory option
+for that vehicle alone), and its impact speed is the separation velocity less its rigid-barrier
+delta-V (seed 001, eq. 35 with M2 -> infinity, times 1 + e) along the principal direction of force,
+projected on its approach direction; that needs the vehicle's crush profile.
 """
 
 from __future__ import annotations
@@ -136,9 +142,15 @@ def trajectory_option(
         converged = jnp.all(jnp.isfinite(g)) & (jnp.max(jnp.abs(g)) <= TRAJECTORY_TOLERANCE)
         return TrajectoryOption(start, w, g, k, converged)
 
-    return jax.vmap(one)(
-        vehicles, wheels, known.position, known.heading, evidence.rest, evidence.rest_sd, spin2
-    )
+    lanes = (vehicles, wheels, known.position, known.heading, evidence.rest, evidence.rest_sd, spin2)
+    if structure.fixed_partner is None:
+        return jax.vmap(one)(*lanes)
+    # A fixed partner does not move: only the vehicle's option runs; the object's lane is at rest.
+    moving = 1 - structure.fixed_partner
+    option = one(*(jax.tree_util.tree_map(lambda a: a[moving], lane) for lane in lanes))
+    still = jax.tree_util.tree_map(jnp.zeros_like, option)._replace(converged=jnp.asarray(True))
+    pair = (option, still) if moving == 0 else (still, option)
+    return jax.tree_util.tree_map(lambda a, b: jnp.stack([a, b]), *pair)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -147,6 +159,8 @@ class Crash3Estimate:
 
     ``separation_velocity`` and ``separation_yaw_rate`` are the trajectory option's where it
     converged (``trajectory_converged``), else SPIN2's (``spin2_velocity``, ``spin2_yaw_rate``).
+    ``condition_number`` is that of the approach directions (the momentum split), None against a
+    fixed partner (no momentum split).
     """
 
     impact_speed: np.ndarray
@@ -159,7 +173,7 @@ class Crash3Estimate:
     delta_v: np.ndarray
     damage_delta_v: np.ndarray | None
     method: str
-    condition_number: float
+    condition_number: float | None
 
 
 def crash3_estimate(problem: Problem) -> Crash3Estimate:
@@ -171,11 +185,16 @@ def crash3_estimate(problem: Problem) -> Crash3Estimate:
         When a vehicle has no rest evidence (SPIN2 needs the path to rest), or the approach
         directions are nearly parallel and the crush profiles of both vehicles are not given.
     """
-    for vid in problem.vehicle_ids:
+    evidence = problem.evidence
+    moving = [i for i, _ in problem.moving]
+    if np.all(np.asarray(evidence.separation_velocity_weight)[moving] > 0):
+        return _from_measured_separation(problem)
+    for _, vid in problem.moving:
         if problem.case.vehicle(vid).rest is None:
             raise ValueError(
-                f"vehicles (id {vid!r}).rest: missing; the crash3 estimate needs both vehicles' rest "
-                "positions (SPIN2)"
+                f"vehicles (id {vid!r}).rest: missing; the crash3 estimate needs each impacting "
+                "vehicle's rest position (SPIN2) or each one's measured separation velocity "
+                "(solve.vehicles.separation)"
             )
     option = _turned_option(problem, 0)
     converged = np.asarray(option.converged)
@@ -185,21 +204,44 @@ def crash3_estimate(problem: Problem) -> Crash3Estimate:
     if converged.all():
         method = f"SPIN2 + trajectory option + {split}"
     else:
-        missed = ", ".join(v for v, ok in zip(problem.vehicle_ids, converged, strict=True) if not ok)
+        missed = ", ".join(vid for i, vid in problem.moving if not converged[i])
         method = f"SPIN2 + {split} (the trajectory option did not converge for {missed})"
+    spin2, iterations = np.asarray(option.spin2), np.asarray(option.iterations)
+    return _estimate(problem, speeds, velocities, yaw_rates, spin2, converged, iterations, delta, method)
+
+
+def _from_measured_separation(problem: Problem) -> Crash3Estimate:
+    """The momentum split of the measured separation velocities (no SPIN2, no trajectory option)."""
+    evidence = problem.evidence
+    velocities = np.asarray(evidence.separation_velocity)
+    yaw_rates = np.asarray(evidence.separation_yaw_rate) * np.asarray(evidence.separation_yaw_rate_weight)
+    speeds, delta, split = _momentum_split(problem, velocities)
+    measured = np.concatenate([velocities, yaw_rates[:, None]], axis=1)
+    method = f"measured separation velocities + {split}"
+    none = np.zeros(2, int)
+    return _estimate(problem, speeds, velocities, yaw_rates, measured, none > 0, none, delta, method)
+
+
+def _estimate(
+    problem, speeds, velocities, yaw_rates, spin2, converged, iterations, delta, method
+) -> Crash3Estimate:
+    """The estimate's record; ``spin2`` (2, 3) SPIN2's inertial velocities (or the measured ones)."""
     directions = np.asarray(problem.known.direction)
+    condition = None
+    if problem.structure.fixed_partner is None:
+        condition = float(approach_condition_number(directions[0], directions[1]))
     return Crash3Estimate(
         impact_speed=speeds,
         separation_velocity=velocities,
         separation_yaw_rate=yaw_rates,
-        spin2_velocity=np.asarray(option.spin2)[:, :2],
-        spin2_yaw_rate=np.asarray(option.spin2)[:, 2],
+        spin2_velocity=spin2[:, :2],
+        spin2_yaw_rate=spin2[:, 2],
         trajectory_converged=converged,
-        trajectory_iterations=np.asarray(option.iterations),
+        trajectory_iterations=iterations,
         delta_v=np.linalg.norm(delta, axis=-1),
         damage_delta_v=None if problem.damage_delta_v is None else np.asarray(problem.damage_delta_v),
         method=method,
-        condition_number=float(approach_condition_number(directions[0], directions[1])),
+        condition_number=condition,
     )
 
 
@@ -220,7 +262,9 @@ def turn_variants(problem: Problem, estimate: Crash3Estimate) -> list[tuple[tupl
         option = _turned_option(problem, turns)
         options[turns] = (np.asarray(option.velocity), np.asarray(option.converged))
     variants = []
-    for turns in itertools.product((-1, 0, 1), repeat=2):
+    # A fixed partner has no rest heading: only the vehicle's turns vary.
+    counts = [(0,) if i == problem.structure.fixed_partner else (-1, 0, 1) for i in range(2)]
+    for turns in itertools.product(*counts):
         if turns == (0, 0) or not all(options[t][1][i] for i, t in enumerate(turns)):
             continue
         velocities = np.array([options[t][0][i, :2] for i, t in enumerate(turns)])
@@ -243,6 +287,14 @@ def _momentum_split(problem: Problem, velocities: np.ndarray) -> tuple[np.ndarra
     known = problem.known
     masses = np.asarray(known.mass)
     directions = np.asarray(known.direction)
+    if problem.structure.fixed_partner is not None:
+        if problem.damage_delta_v is None:
+            raise ValueError(
+                "impact.vehicles: against a fixed object momentum is not conserved (the object takes "
+                "it), so the crash3 estimate needs the vehicle's crush profile ([vehicles.crush]) for "
+                "its rigid-barrier delta-V"
+            )
+        return (*_damage_split(problem, velocities), "barrier delta-V")
     condition = float(approach_condition_number(directions[0], directions[1]))
     if condition <= MAX_CONDITION_NUMBER:
         solution = crash_linear_momentum(
@@ -255,14 +307,22 @@ def _momentum_split(problem: Problem, velocities: np.ndarray) -> tuple[np.ndarra
             f"{condition:.3g} > {MAX_CONDITION_NUMBER:g}): the crash3 estimate then needs crush "
             "profiles on both vehicles ([vehicles.crush])"
         )
+    return (*_damage_split(problem, velocities), "damage delta-V")
+
+
+def _damage_split(problem: Problem, velocities: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Impact speeds [m/s] (2,) and delta-V vectors [m/s] (2, 2): each vehicle's separation velocity
+    less its damage-only delta-V along the PDOF, projected on its approach direction (0 in a fixed
+    partner's slot)."""
+    known = problem.known
+    directions = np.asarray(known.direction)
     damage = np.asarray(problem.damage_delta_v)
-    speeds, delta = [], []
-    for i, vid in enumerate(problem.vehicle_ids):
+    speeds, delta = np.zeros(2), np.zeros((2, 2))
+    for i, vid in problem.moving:
         pdof = problem.case.vehicle(vid).crush.principal_direction()
         heading = float(known.heading[i])
         force = -np.asarray(rotate(heading, np.array([math.cos(pdof), math.sin(pdof)])))
-        change = damage[i] * force
+        delta[i] = damage[i] * force
         approach = np.array([math.cos(directions[i]), math.sin(directions[i])])
-        speeds.append(float(approach @ (velocities[i] - change)))
-        delta.append(change)
-    return np.array(speeds), np.array(delta), "damage delta-V"
+        speeds[i] = float(approach @ (velocities[i] - delta[i]))
+    return speeds, delta

@@ -33,17 +33,27 @@ from invrecon.data.priors import (
     impact_parameter_prior,
     yaw_inertia_prior,
 )
-from invrecon.models.geometry import unrotate
+from invrecon.models.geometry import rotate, unrotate
 from invrecon.models.impact import ImpactVehicle, PlanarImpact, planar_impact
 from invrecon.models.trajectory import PlanarState, Scene, Settings, rest_state_forward
 from invrecon.units import STANDARD_GRAVITY, to_si
 from invrecon.vehicle import Vehicle, WheelConditions, pytree
-from invrecon.workflows.damage import analyse_case, analyse_vehicle
+from invrecon.workflows.damage import analyse_case, analyse_vehicle, impact_centres
 from invrecon.workflows.impact import planar_impact_inputs
 from invrecon.workflows.inputs import scene_from_case, settings_from_case, vehicle_model, wheel_conditions
 from invrecon.workflows.spin_out import spin2_parameters
 
 SPEED_KIND = "speed"
+
+CLOSING_SCALE = 0.1
+"""[m/s] The impact centres must close (normal relative velocity v_n < 0): a separating configuration
+adds the residual ``max(v_n, 0) / CLOSING_SCALE`` (zero wherever the impact is physical), so that no
+start settles on speeds at which the cars could not have collided (the impulse and the crush energy
+formulas keep their magnitude when v_n changes sign)."""
+
+PENALTY_RESIDUALS = ("impact.closing",)
+"""Residuals that are constraints, not measurements: zero wherever the chain is physical, they count in
+the misfit only where they are not zero."""
 
 LARGE_RESIDUAL = 4.0
 """A weighted residual beyond this many standard deviations marks evidence the model does not fit."""
@@ -89,20 +99,36 @@ class Unknown:
 
 @dataclasses.dataclass(frozen=True)
 class Structure:
-    """The static part of a problem: which quantity each entry of theta sets, and the settings."""
+    """The static part of a problem: which quantity each entry of theta sets, and the settings.
+
+    ``trajectories`` is False where no vehicle's rest position is evidence: the chain then stops at
+    separation (no spin-out is simulated, and the vehicles need no axles, tracks or tires).
+    ``fixed_partner`` is the slot (0 or 1) of a fixed collision partner (``[[objects]]``: a rigid
+    barrier, a pole) or None for two vehicles: that slot is inert (infinite mass and yaw inertia,
+    speed 0, no unknown, no evidence) and only the other vehicle's trajectory is simulated.
+    """
 
     slots: tuple[tuple[str, int], ...]
     settings: Settings
     impulse_kind: str
+    trajectories: bool = True
+    fixed_partner: int | None = None
 
 
 @pytree
 class Known:
-    """The fixed inputs of the forward chain (SI); per-vehicle leaves have a leading axis of 2."""
+    """The fixed inputs of the forward chain (SI); per-vehicle leaves have a leading axis of 2.
 
-    vehicles: Vehicle
-    wheels: WheelConditions
-    not_locked: Array
+    ``vehicles``, ``wheels`` and ``not_locked`` are None where the structure simulates no trajectory.
+    A fixed partner's slot (``Structure.fixed_partner``) has ``mass`` and ``yaw_inertia`` ``inf``
+    (zero inverse mass, :func:`invrecon.models.impact.fixed_body`), speed 0 and the object's
+    reference point as ``position``; its ``vehicles`` and ``wheels`` entries repeat the vehicle's,
+    which keeps every leaf's shape and is never simulated.
+    """
+
+    vehicles: Vehicle | None
+    wheels: WheelConditions | None
+    not_locked: Array | None
     scene: Scene
     impact_centre: Array
     heading: Array
@@ -132,15 +158,33 @@ class Evidence:
     rest_sd: Array
     rest_weight: Array
     crush_energy: Array
+    """[J] (2,) each profile's CRASH3 energy with its energy correction factor (the EES's energy)."""
+    crush_correction: Array
+    """[-] (2,) each profile's energy correction factor (the residual compares the energy before it)."""
     crush_sd: Array
     crush_weight: Array
     edr_speed: Array
     edr_speed_sd: Array
     edr_speed_weight: Array
+    edr_speed_gain: Array
+    """[m/s] (2,) the speed lost between the recorder's last sample and the impact (braking)."""
     edr_delta_v: Array
     edr_delta_v_sd: Array
     edr_delta_v_weight: Array
     edr_longitudinal: Array
+    edr_position: Array
+    """[m] (2, 2) each recorder's position (forward, right) relative to the CG."""
+    separation_velocity: Array
+    """[m/s] (2, 2) measured global CG velocity after the impact."""
+    separation_velocity_sd: Array
+    separation_velocity_weight: Array
+    separation_yaw_rate: Array
+    separation_yaw_rate_sd: Array
+    separation_yaw_rate_weight: Array
+    travel_direction: Array
+    """[rad] (2,) measured direction of the CG velocity after the impact, clockwise from x."""
+    travel_direction_sd: Array
+    travel_direction_weight: Array
     prior_centre: Array
     prior_spread: Array
     prior_weight: Array
@@ -156,6 +200,7 @@ class Prediction(NamedTuple):
     stopped: Array
     stiffness: Array
     speed: Array
+    restitution: Array
 
 
 def parameters(structure: Structure, known: Known, theta: Array) -> dict[str, Array]:
@@ -227,6 +272,28 @@ def separation_states(known: Known, impact: PlanarImpact) -> PlanarState:
     )
 
 
+def approach_energy(impact: PlanarImpact, restitution) -> Array:
+    """[J] The normal work of the approach period: the crush energy the impact implies.
+
+    With a fixed impulse ratio the impulse grows along one direction, so at maximum crush (the end
+    of the approach period, where the normal relative velocity is zero) the normal impulse is
+    ``P_n / (1 + e)`` and the normal work is
+
+    .. math::
+
+        E_n = -\\frac{P_n v_n}{2 (1 + e)} = \\frac{\\Delta E_n}{1 - e^2},
+
+    where ``Delta E_n = -P_n (v_n + v_n')/2`` is the normal energy loss of seed 002's split, net of
+    the ``e^2`` restored in restitution. CRASH3's A, B and G come from barrier tests as the energy
+    at maximum crush of a normal force on the face (seed 001: the damage analysis gives the
+    approach-period energy and speed change, restitution is not included), so this, not the net
+    loss, is what the profiles' zone integral measures. The tangential work is the impact model's
+    own (``energy_loss_tangential``); the energy correction factor, CRASH3's estimate of it, is not
+    applied to the profiles when they are compared with the model (docs/inverse.md).
+    """
+    return -impact.impulse[0] * impact.approach_velocity[0] / (2.0 * (1.0 + restitution))
+
+
 def predict(structure: Structure, known: Known, theta: Array) -> Prediction:
     """The forward chain: impact, separation states, rest states and the crush energy at theta.
 
@@ -239,43 +306,118 @@ def predict(structure: Structure, known: Known, theta: Array) -> Prediction:
     Returns
     -------
     :class:`Prediction`: the planar impact result, the separation states (leading axis 2), the rest
-    ``(x [m], y [m], heading [rad, continuous])`` of each vehicle (2, 3), whether each stopped, and
-    the stiffness scale of each vehicle's crush profile [-] (2,), and the impact speeds [m/s] (2,).
+    ``(x [m], y [m], heading [rad, continuous])`` of each vehicle (2, 3; the separation state where
+    the structure simulates no trajectory), whether each stopped, the stiffness scale of each
+    vehicle's crush profile [-] (2,), the impact speeds [m/s] (2,) and the restitution [-].
     """
     p, impact = impact_at(structure, known, theta)
     separation = separation_states(known, impact)
+    if not structure.trajectories:
+        rest_array = jnp.stack([separation.x, separation.y, separation.heading], axis=-1)
+        stopped = jnp.ones(2, dtype=bool)
+        return Prediction(
+            impact, separation, rest_array, stopped, p["stiffness"], p["speed"], p["restitution"]
+        )
     vehicles, wheels, scene = spin_out_inputs(known, p)
 
     def one(vehicle, wheel, initial):
         return rest_state_forward(vehicle, wheel, scene, initial, structure.settings)
 
-    rest = jax.vmap(one)(vehicles, wheels, separation)
-    rest_array = jnp.stack([rest.state.x, rest.state.y, rest.state.heading], axis=-1)
-    return Prediction(impact, separation, rest_array, rest.stopped, p["stiffness"], p["speed"])
+    if structure.fixed_partner is None:
+        rest = jax.vmap(one)(vehicles, wheels, separation)
+        rest_array = jnp.stack([rest.state.x, rest.state.y, rest.state.heading], axis=-1)
+        stopped = rest.stopped
+    else:
+        # One vehicle against a fixed object: only the vehicle runs to rest; the object stays.
+        moving = 1 - structure.fixed_partner
+        rest = one(
+            *(jax.tree_util.tree_map(lambda a: a[moving], tree) for tree in (vehicles, wheels, separation))
+        )
+        at_impact = jnp.stack([separation.x, separation.y, separation.heading], axis=-1)
+        rest_array = at_impact.at[moving].set(jnp.stack([rest.state.x, rest.state.y, rest.state.heading]))
+        stopped = jnp.ones(2, dtype=bool).at[moving].set(rest.stopped)
+    return Prediction(impact, separation, rest_array, stopped, p["stiffness"], p["speed"], p["restitution"])
+
+
+def _angle_difference(predicted: Array, measured: Array) -> Array:
+    """``2 sin(d/2)`` of the difference d: smooth, ~d for small d, and its square ``2 (1 - cos d)``
+    does not depend on whole turns (a scene shows the final orientation, not the number of turns)."""
+    return 2.0 * jnp.sin(0.5 * (predicted - measured))
+
+
+def recorded_delta_v(impact: PlanarImpact, evidence: Evidence) -> Array:
+    """[m/s] (2,) the delta-V each event-data recorder sees: at its position, longitudinal or whole.
+
+    The velocity change at a point r (forward, right) of the vehicle frame is the CG's plus the
+    change of yaw rate times the arm: ``dv + d_omega (-r_y, r_x)`` (SAE axes, clockwise yaw).
+    """
+    r = evidence.edr_position
+    at_module = impact.delta_v_components + impact.yaw_rate_change[:, None] * jnp.stack(
+        [-r[:, 1], r[:, 0]], axis=-1
+    )
+    magnitude = jnp.sqrt(jnp.sum(at_module**2, axis=-1) + 1e-18)
+    return evidence.edr_longitudinal * at_module[:, 0] + (1.0 - evidence.edr_longitudinal) * magnitude
+
+
+def residual_parts(evidence: Evidence, theta: Array, prediction: Prediction):
+    """Predicted, measured, sd and weight of each evidence residual (SI), and whether it is an
+    angle; in the order of :func:`residual_names` up to the priors."""
+    impact = prediction.impact
+    velocity = impact.post_velocity
+    moving = jnp.sum(velocity**2, axis=-1) > 1e-12
+    travel = jnp.arctan2(jnp.where(moving, velocity[:, 1], 0.0), jnp.where(moving, velocity[:, 0], 1.0))
+    blocks = [
+        (prediction.rest, evidence.rest, evidence.rest_sd, jnp.repeat(evidence.rest_weight, 3).reshape(2, 3)),
+        (
+            approach_energy(impact, prediction.restitution)[None],
+            jnp.sum(prediction.stiffness * evidence.crush_energy / evidence.crush_correction)[None],
+            evidence.crush_sd[None],
+            evidence.crush_weight[None],
+        ),
+        (
+            prediction.speed + evidence.edr_speed_gain,
+            evidence.edr_speed,
+            evidence.edr_speed_sd,
+            evidence.edr_speed_weight,
+        ),
+        (
+            recorded_delta_v(impact, evidence),
+            evidence.edr_delta_v,
+            evidence.edr_delta_v_sd,
+            evidence.edr_delta_v_weight,
+        ),
+        (
+            impact.post_velocity,
+            evidence.separation_velocity,
+            jnp.repeat(evidence.separation_velocity_sd, 2).reshape(2, 2),
+            jnp.repeat(evidence.separation_velocity_weight, 2).reshape(2, 2),
+        ),
+        (
+            impact.post_yaw_rate,
+            evidence.separation_yaw_rate,
+            evidence.separation_yaw_rate_sd,
+            evidence.separation_yaw_rate_weight,
+        ),
+        (travel, evidence.travel_direction, evidence.travel_direction_sd, evidence.travel_direction_weight),
+        (
+            jnp.maximum(impact.approach_velocity[0], 0.0)[None],
+            jnp.zeros(1),
+            jnp.full(1, CLOSING_SCALE),
+            jnp.ones(1),
+        ),
+    ]
+    predicted, measured, sd, weight = (jnp.concatenate([jnp.ravel(b[k]) for b in blocks]) for k in range(4))
+    angular = jnp.array([False, False, True] * 2 + [False] * 11 + [True] * 2 + [False])
+    return predicted, measured, sd, weight, angular
 
 
 def residuals_from_prediction(
     structure: Structure, evidence: Evidence, theta: Array, prediction: Prediction
 ) -> Array:
     """The weighted residual vector (see :func:`residual_names` for the order)."""
-    rest = prediction.rest
-    difference = rest - evidence.rest
-    # A scene shows the final orientation, not the number of turns: 2 sin(d/2) is smooth, ~d for
-    # small d, and its square 2 (1 - cos d) has period 2 pi.
-    heading = 2.0 * jnp.sin(0.5 * difference[:, 2])
-    rest_r = jnp.stack([difference[:, 0], difference[:, 1], heading], -1) / evidence.rest_sd
-    rest_r = rest_r * evidence.rest_weight[:, None]
-
-    crush_model = jnp.sum(prediction.stiffness * evidence.crush_energy)
-    crush_r = (prediction.impact.energy_loss_normal - crush_model) / evidence.crush_sd * evidence.crush_weight
-
-    impact_speed = prediction.speed
-    speed_r = (impact_speed - evidence.edr_speed) / evidence.edr_speed_sd * evidence.edr_speed_weight
-    longitudinal = prediction.impact.delta_v_components[:, 0]
-    recorded = evidence.edr_longitudinal * longitudinal + (1.0 - evidence.edr_longitudinal) * (
-        prediction.impact.delta_v
-    )
-    dv_r = (recorded - evidence.edr_delta_v) / evidence.edr_delta_v_sd * evidence.edr_delta_v_weight
+    predicted, measured, sd, weight, angular = residual_parts(evidence, theta, prediction)
+    difference = jnp.where(angular, _angle_difference(predicted, measured), predicted - measured)
+    evidence_r = difference / sd * weight
 
     log_theta = jnp.log(jnp.where(evidence.prior_log > 0, jnp.maximum(theta, 1e-300), 1.0))
     log_centre = jnp.log(jnp.where(evidence.prior_log > 0, evidence.prior_centre, 1.0))
@@ -285,7 +427,7 @@ def residuals_from_prediction(
         (theta - evidence.prior_centre) / evidence.prior_spread,
     )
     prior_r = prior_r * evidence.prior_weight
-    return jnp.concatenate([rest_r.reshape(-1), crush_r[None], speed_r, dv_r, prior_r])
+    return jnp.concatenate([evidence_r, prior_r])
 
 
 def residuals(structure: Structure, known: Known, evidence: Evidence, theta: Array) -> Array:
@@ -298,8 +440,17 @@ def residual_names(vehicle_ids: tuple[str, str], unknown_names: tuple[str, ...])
     names = [f"rest.{v}.{c}" for v in vehicle_ids for c in ("x", "y", "heading")]
     names.append("crush_energy")
     names += [f"edr.{v}.speed" for v in vehicle_ids] + [f"edr.{v}.delta_v" for v in vehicle_ids]
+    names += [f"separation.{v}.velocity_{c}" for v in vehicle_ids for c in ("x", "y")]
+    names += [f"separation.{v}.yaw_rate" for v in vehicle_ids]
+    names += [f"separation.{v}.travel_direction" for v in vehicle_ids]
+    names.append("impact.closing")
     names += [f"prior.{name}" for name in unknown_names]
     return names
+
+
+RESIDUAL_KINDS = ("length", "length", "angle") * 2 + ("energy",) + ("speed",) * 8 + ("angular_velocity",) * 2
+RESIDUAL_KINDS += ("angle",) * 2 + ("speed",)
+"""The unit kind of each evidence residual (the entries of :func:`residual_parts`)."""
 
 
 # --------------------------------------------------------------------------------------------------
@@ -328,6 +479,11 @@ class Problem:
     def names(self) -> tuple[str, ...]:
         """The unknowns' names, in the order of theta."""
         return tuple(u.name for u in self.unknowns)
+
+    @property
+    def moving(self) -> tuple[tuple[int, str], ...]:
+        """(slot, id) of each impacting vehicle: both slots, or the one beside a fixed partner."""
+        return tuple((i, vid) for i, vid in enumerate(self.vehicle_ids) if i != self.structure.fixed_partner)
 
     @property
     def lower(self) -> Array:
@@ -385,45 +541,80 @@ def build_problem(case: Case, settings: Settings | None = None) -> Problem:
     ------
     ValueError
         When the case lacks ``[solve]`` or ``[impact]``, names vehicles that do not match, asks for
-        an unknown that does not apply, or gives no evidence that could determine the speeds (no
-        rest position, no crush profile pair and no event-data-recorder speed); each message names
-        the field.
+        an unknown or evidence that does not apply (one of a fixed object, ``[[objects]]``), or
+        gives no evidence that could determine the speeds (no rest position, no crush profile pair
+        and no event-data-recorder speed); each message names the field.
+
+    Notes
+    -----
+    Against a fixed object (a rigid barrier, a pole) the problem keeps its two slots, and the
+    object's is inert: infinite mass and yaw inertia, speed 0, no unknown, no evidence and no
+    trajectory (``Structure.fixed_partner``); the vehicle's crush profile alone is the impact's crush
+    energy (the whole of it: the object takes none), compared with :func:`approach_energy` as for
+    two vehicles. A two-vehicle case builds the same structure, and compiles the same code, as
+    before.
     """
     enable_float64()
     impact_ids = _impacting_vehicles(case)
     vehicle1, vehicle2, keywords = planar_impact_inputs(case)
-    specs = [case.vehicle(i) for i in impact_ids]
+    fixed = next((i for i, vid in enumerate(impact_ids) if case.fixed_object(vid) is not None), None)
+    # None in the fixed partner's slot: an object has none of a vehicle's data.
+    specs = [None if i == fixed else case.vehicle(vid) for i, vid in enumerate(impact_ids)]
     impulse_kind = "fraction" if "impulse_ratio_fraction" in keywords else "ratio"
-    crush_energy, crush_available, notes = _crush_evidence(case, specs)
+    crush_energy, crush_correction, crush_available, notes = _crush_evidence(case, specs)
     edr = _edr_evidence(case, impact_ids)
     rest, rest_sd, rest_weight = _rest_evidence(specs)
-    if float(jnp.sum(rest_weight)) == 0 and not crush_available and float(jnp.sum(edr["speed_w"])) == 0:
+    separation = _separation_evidence(case, impact_ids)
+    measured_motion = float(jnp.sum(separation["velocity_w"]) + jnp.sum(separation["direction_w"]))
+    if (
+        float(jnp.sum(rest_weight)) == 0
+        and not crush_available
+        and float(jnp.sum(edr["speed_w"])) == 0
+        and measured_motion == 0
+    ):
         raise ValueError(
             "solve: the case gives no evidence that determines the impact speeds: no rest position "
-            "([vehicles.rest]), no crush profiles on both vehicles ([vehicles.crush]) and no "
-            "event-data-recorder speed ([[edr]]); add evidence, or the answer would be the priors alone"
+            "([vehicles.rest]), no crush profile on each impacting vehicle ([vehicles.crush]), no "
+            "event-data-recorder speed ([[edr]]) and no separation velocity or travel direction "
+            "([solve.vehicles.separation]); add evidence, or the answer would be the priors alone"
         )
-    known = _known_inputs(case, specs, (vehicle1, vehicle2), keywords)
+    trajectories = float(jnp.sum(rest_weight)) > 0
+    known = _known_inputs(case, specs, (vehicle1, vehicle2), keywords, trajectories)
     unknowns = _unknowns(case, impact_ids, specs, known, impulse_kind, crush_available)
     structure = Structure(
         slots=tuple((u.kind, u.vehicle) for u in unknowns),
         settings=settings if settings is not None else settings_from_case(case),
         impulse_kind=impulse_kind,
+        trajectories=trajectories,
+        fixed_partner=fixed,
     )
+    uncorrected = jnp.sum(crush_energy / crush_correction)
     evidence = Evidence(
         rest=rest,
         rest_sd=rest_sd,
         rest_weight=rest_weight,
         crush_energy=crush_energy,
-        crush_sd=jnp.asarray(case.solve.crush_energy_sd * jnp.maximum(jnp.sum(crush_energy), 1.0)),
+        crush_correction=crush_correction,
+        crush_sd=jnp.asarray(case.solve.crush_energy_sd * jnp.maximum(uncorrected, 1.0)),
         crush_weight=jnp.asarray(1.0 if crush_available else 0.0),
         edr_speed=edr["speed"],
         edr_speed_sd=edr["speed_sd"],
         edr_speed_weight=edr["speed_w"],
+        edr_speed_gain=edr["speed_gain"],
         edr_delta_v=edr["dv"],
         edr_delta_v_sd=edr["dv_sd"],
         edr_delta_v_weight=edr["dv_w"],
         edr_longitudinal=edr["longitudinal"],
+        edr_position=edr["position"],
+        separation_velocity=separation["velocity"],
+        separation_velocity_sd=separation["velocity_sd"],
+        separation_velocity_weight=separation["velocity_w"],
+        separation_yaw_rate=separation["yaw_rate"],
+        separation_yaw_rate_sd=separation["yaw_rate_sd"],
+        separation_yaw_rate_weight=separation["yaw_rate_w"],
+        travel_direction=separation["direction"],
+        travel_direction_sd=separation["direction_sd"],
+        travel_direction_weight=separation["direction_w"],
         prior_centre=jnp.array([u.centre for u in unknowns]),
         prior_spread=jnp.array([u.spread if u.prior != "flat" else 1.0 for u in unknowns]),
         prior_weight=jnp.array([0.0 if u.prior == "flat" else 1.0 for u in unknowns]),
@@ -438,112 +629,199 @@ def build_problem(case: Case, settings: Settings | None = None) -> Problem:
         evidence=evidence,
         crush_available=crush_available,
         notes=notes,
-        spin2=jnp.array([spin2_parameters(case, spec) for spec in specs]),
-        damage_delta_v=(
-            jnp.array([r.delta_v for r in analyse_case(specs, keywords["restitution"])])
-            if crush_available
-            else None
+        spin2=(
+            jnp.array([spin2_parameters(case, spec) for spec in _in_both_slots(specs)])
+            if trajectories
+            else jnp.full((2, 4), jnp.nan)
         ),
+        damage_delta_v=_damage_delta_v(case, specs, keywords["restitution"]) if crush_available else None,
     )
 
 
+def _in_both_slots(specs) -> list:
+    """The specs with a fixed partner's slot (None) given the vehicle's: the inputs that an inert slot
+    carries only to keep the leaves' shapes (they are never simulated)."""
+    vehicle = next(spec for spec in specs if spec is not None)
+    return [vehicle if spec is None else spec for spec in specs]
+
+
+def _damage_delta_v(case: Case, specs, restitution: float) -> Array:
+    """[m/s] (2,) each slot's damage-only delta-V (seed 001, eqs. 35, 36, times 1 + e): of both
+    vehicles, or against a fixed partner the vehicle's rigid-barrier delta-V and 0 in the object's."""
+    moving = [spec for spec in specs if spec is not None]
+    results = iter(analyse_case(moving, restitution, case.impact))
+    return jnp.array([0.0 if spec is None else next(results).delta_v for spec in specs])
+
+
 def _impacting_vehicles(case: Case) -> tuple[str, str]:
-    """The ids of ``[impact]``'s vehicles, after checking that ``[solve]`` and ``[impact]`` exist and
-    name the same two."""
+    """The ids of ``[impact]``'s two entries, after checking that ``[solve]`` and ``[impact]`` exist
+    and that ``[[solve.vehicles]]`` names the impacting vehicles (not a fixed object)."""
     if case.solve is None:
         raise ValueError("solve: the case has no [solve] section; it names the unknowns (docs/case-files.md)")
     if case.impact is None:
         raise ValueError("impact: the case has no [impact] section; the solve needs the impact configuration")
     impact_ids = tuple(v.id for v in case.impact.vehicles)
+    moving = tuple(vid for vid in impact_ids if case.fixed_object(vid) is None)
     solve_ids = tuple(v.id for v in case.solve.vehicles)
-    if set(solve_ids) != set(impact_ids):
+    for index, vid in enumerate(solve_ids):
+        if case.fixed_object(vid) is not None:
+            raise ValueError(
+                f"solve.vehicles[{index}].id = {vid!r}: a fixed object ([[objects]]) has no impact "
+                "position to solve, speed bounds or separation evidence; list only the impacting "
+                f"vehicles ({', '.join(moving)})"
+            )
+    if sorted(solve_ids) != sorted(moving):
         raise ValueError(
             f"solve.vehicles: ids {', '.join(solve_ids)} do not match impact.vehicles "
-            f"({', '.join(impact_ids)}); give the impact position of each impacting vehicle"
+            f"({', '.join(moving)}); give the impact position of each impacting vehicle"
         )
     return impact_ids
 
 
 def _rest_evidence(specs) -> tuple[Array, Array, Array]:
-    """Measured rest (x, y, heading) of each vehicle (2, 3), their sds, and a weight 1 where given."""
+    """Measured rest (x, y, heading) of each vehicle (2, 3), their sds, and a weight 1 where given
+    (0 in a fixed partner's slot: an object has no rest position)."""
     rest = jnp.zeros((2, 3))
     rest_sd = jnp.ones((2, 3))
     rest_weight = jnp.zeros(2)
     for i, spec in enumerate(specs):
-        if spec.rest is not None:
+        if spec is not None and spec.rest is not None:
             rest = rest.at[i].set(jnp.array([spec.rest.x, spec.rest.y, spec.rest.heading]))
             rest_sd = rest_sd.at[i].set(jnp.array([spec.rest.x_sd, spec.rest.y_sd, spec.rest.heading_sd]))
             rest_weight = rest_weight.at[i].set(1.0)
     return rest, rest_sd, rest_weight
 
 
-def _crush_evidence(case: Case, specs) -> tuple[Array, bool, tuple[str, ...]]:
-    """Each vehicle's CRASH3 crush energy [J] (2,), whether both have profiles, and a note if one has."""
-    with_crush = [spec.crush is not None for spec in specs]
+def _crush_evidence(case: Case, specs) -> tuple[Array, Array, bool, tuple[str, ...]]:
+    """Each vehicle's CRASH3 crush energy [J] (2,) and energy correction factor (2,), whether every
+    impacting vehicle has a profile (both, or the one against a fixed object, whose slot carries no
+    energy: it takes no crush), and a note if only one of two has."""
+    with_crush = [spec.crush is not None for spec in specs if spec is not None]
     if all(with_crush):
-        fields = [f"vehicles[{case.vehicles.index(spec)}]" for spec in specs]
-        return jnp.array([analyse_vehicle(s, f).energy for s, f in zip(specs, fields, strict=True)]), True, ()
+        centres = impact_centres(case.impact)
+        energies, factors = jnp.zeros(2), jnp.ones(2)
+        for i, spec in enumerate(specs):
+            if spec is not None:
+                result = analyse_vehicle(spec, f"vehicles[{case.vehicles.index(spec)}]", centres.get(spec.id))
+                energies = energies.at[i].set(result.energy)
+                factors = factors.at[i].set(result.correction_factor)
+        return energies, factors, True, ()
     notes = ()
     if any(with_crush):
         notes = (
             "crush energy not used: only one impacting vehicle has a crush profile, and the impact's "
             "normal energy loss is the two vehicles' crush together",
         )
-    return jnp.zeros(2), False, notes
+    return jnp.zeros(2), jnp.ones(2), False, notes
 
 
 def _edr_evidence(case: Case, impact_ids: tuple[str, str]) -> dict[str, Array]:
     """The ``[[edr]]`` readings per impacting vehicle: speed and delta-V with sds and weights."""
-    edr = {name: jnp.zeros(2) for name in ("speed", "speed_w", "dv", "dv_w", "longitudinal")}
+    edr = {name: jnp.zeros(2) for name in ("speed", "speed_w", "speed_gain", "dv", "dv_w", "longitudinal")}
     edr["speed_sd"] = jnp.ones(2)
     edr["dv_sd"] = jnp.ones(2)
+    edr["position"] = jnp.zeros((2, 2))
+    moving = [vid for vid in impact_ids if case.fixed_object(vid) is None]
     for index, record in enumerate(case.edr):
+        if case.fixed_object(record.vehicle) is not None:
+            raise ValueError(
+                f"edr[{index}].vehicle = {record.vehicle!r}: a fixed object ([[objects]]) has no event "
+                f"data recorder; name an impacting vehicle ({', '.join(moving)})"
+            )
         if record.vehicle not in impact_ids:
             raise ValueError(
                 f"edr[{index}].vehicle = {record.vehicle!r}: not one of the impacting vehicles "
-                f"({', '.join(impact_ids)})"
+                f"({', '.join(moving)})"
             )
         i = impact_ids.index(record.vehicle)
         if record.speed is not None:
             edr["speed"] = edr["speed"].at[i].set(abs(record.speed))
             edr["speed_sd"] = edr["speed_sd"].at[i].set(record.speed_sd)
             edr["speed_w"] = edr["speed_w"].at[i].set(1.0)
+            gain = record.braking_deceleration * STANDARD_GRAVITY * record.sample_time
+            edr["speed_gain"] = edr["speed_gain"].at[i].set(gain)
         if record.delta_v is not None:
             longitudinal = 1.0 if record.delta_v_component == "longitudinal" else 0.0
             edr["dv"] = edr["dv"].at[i].set(record.delta_v)
             edr["dv_sd"] = edr["dv_sd"].at[i].set(record.delta_v_sd)
             edr["dv_w"] = edr["dv_w"].at[i].set(1.0)
             edr["longitudinal"] = edr["longitudinal"].at[i].set(longitudinal)
+            edr["position"] = edr["position"].at[i].set(jnp.array(record.position))
     return edr
 
 
-def _known_inputs(case: Case, specs, impact_vehicles, keywords: dict) -> Known:
-    """The fixed inputs of the forward chain at the case's values (the unknowns' defaults)."""
+def _separation_evidence(case: Case, impact_ids: tuple[str, str]) -> dict[str, Array]:
+    """The ``[solve.vehicles.separation]`` measurements per impacting vehicle, with sds and weights."""
+    out = {
+        name: jnp.zeros(2) for name in ("velocity_w", "yaw_rate", "yaw_rate_w", "direction", "direction_w")
+    }
+    out["velocity"] = jnp.zeros((2, 2))
+    out.update({name: jnp.ones(2) for name in ("velocity_sd", "yaw_rate_sd", "direction_sd")})
+    for spec in case.solve.vehicles:
+        evidence, i = spec.separation, impact_ids.index(spec.id)
+        if evidence is None:
+            continue
+        if evidence.velocity is not None:
+            out["velocity"] = out["velocity"].at[i].set(jnp.array(evidence.velocity))
+            out["velocity_sd"] = out["velocity_sd"].at[i].set(evidence.velocity_sd)
+            out["velocity_w"] = out["velocity_w"].at[i].set(1.0)
+        if evidence.yaw_rate is not None:
+            out["yaw_rate"] = out["yaw_rate"].at[i].set(evidence.yaw_rate)
+            out["yaw_rate_sd"] = out["yaw_rate_sd"].at[i].set(evidence.yaw_rate_sd)
+            out["yaw_rate_w"] = out["yaw_rate_w"].at[i].set(1.0)
+        if evidence.travel_direction is not None:
+            out["direction"] = out["direction"].at[i].set(evidence.travel_direction)
+            out["direction_sd"] = out["direction_sd"].at[i].set(evidence.travel_direction_sd)
+            out["direction_w"] = out["direction_w"].at[i].set(1.0)
+    return out
+
+
+def _known_inputs(case: Case, specs, impact_vehicles, keywords: dict, trajectories: bool) -> Known:
+    """The fixed inputs of the forward chain at the case's values (the unknowns' defaults); the
+    vehicle and wheel models only where the chain runs the vehicles to rest. A fixed partner's
+    position is its reference point, where its impact centre meets the vehicle's."""
     positions = {v.id: (v.x, v.y) for v in case.solve.vehicles}
     velocities = [v.velocity for v in impact_vehicles]
-    stacked_vehicles = _stack([vehicle_model(spec) for spec in specs])
-    stacked_wheels = _stack([wheel_conditions(spec) for spec in specs])
+    places = [positions[spec.id] if spec is not None else None for spec in specs]
+    if None in places:
+        fixed, moving = places.index(None), 1 - places.index(None)
+        vehicle, partner = impact_vehicles[moving], impact_vehicles[fixed]
+        point = jnp.asarray(places[moving]) + rotate(vehicle.heading, vehicle.impact_centre)
+        places[fixed] = tuple(float(c) for c in point - rotate(partner.heading, partner.impact_centre))
+    stacked_vehicles = stacked_wheels = None
+    if trajectories:
+        for spec in specs:
+            if spec is not None:
+                spec.require_chassis("the solve to the rest positions")
+        stacked_vehicles = _stack([vehicle_model(spec) for spec in _in_both_slots(specs)])
+        stacked_wheels = _stack([wheel_conditions(spec) for spec in _in_both_slots(specs)])
     return Known(
         vehicles=stacked_vehicles,
         wheels=stacked_wheels,
-        not_locked=1.0 - stacked_wheels.locked,
+        not_locked=None if stacked_wheels is None else 1.0 - stacked_wheels.locked,
         scene=scene_from_case(case),
         impact_centre=jnp.stack([v.impact_centre for v in impact_vehicles]),
         heading=jnp.array([float(v.heading) for v in impact_vehicles]),
         yaw_rate=jnp.array([float(v.yaw_rate) for v in impact_vehicles]),
-        position=jnp.array([positions[spec.id] for spec in specs]),
+        position=jnp.array(places),
         crush_plane_angle=jnp.asarray(keywords["crush_plane_angle"]),
         speed=jnp.array([float(jnp.linalg.norm(v)) for v in velocities]),
-        direction=jnp.array([math.atan2(float(v[1]), float(v[0])) for v in velocities]),
+        direction=jnp.array([_approach_direction(v) for v in impact_vehicles]),
         restitution=jnp.asarray(keywords["restitution"]),
         impulse=jnp.asarray(keywords.get("impulse_ratio_fraction", keywords.get("impulse_ratio"))),
         impact_offset=jnp.asarray(0.0),
         friction=jnp.asarray(case.scene.friction),
-        mass=jnp.array([spec.mass_kg for spec in specs]),
-        yaw_inertia=jnp.array([spec.yaw_inertia for spec in specs]),
+        mass=jnp.array([float(v.mass) for v in impact_vehicles]),
+        yaw_inertia=jnp.array([float(v.yaw_inertia) for v in impact_vehicles]),
         stiffness=jnp.ones(2),
         wheel_drag=jnp.zeros(2),
     )
+
+
+def _approach_direction(vehicle: ImpactVehicle) -> float:
+    """The direction of the velocity before the impact [rad]; the heading for a standing vehicle."""
+    vx, vy = (float(c) for c in vehicle.velocity)
+    return math.atan2(vy, vx) if math.hypot(vx, vy) > 0 else float(vehicle.heading)
 
 
 def _stack(trees):
@@ -559,10 +837,17 @@ def _unknowns(case: Case, impact_ids, specs, known: Known, impulse_kind: str, cr
         field = f"solve.unknowns[{index}]"
         vehicle = -1
         if vehicle_id is not None:
+            if case.fixed_object(vehicle_id) is not None:
+                moving = ", ".join(f"{kind}.{s.id}" for s in specs if s is not None)
+                raise ValueError(
+                    f"{field} = {name!r}: {vehicle_id!r} is a fixed object ([[objects]]): it does not "
+                    f"move and has no speed, direction, mass, inertia, crush or wheels to solve; only "
+                    f"the vehicle's unknowns apply ({moving})"
+                )
             if vehicle_id not in impact_ids:
                 raise ValueError(
                     f"{field} = {name!r}: {vehicle_id!r} is not an impacting vehicle "
-                    f"({', '.join(impact_ids)})"
+                    f"({', '.join(s.id for s in specs if s is not None)})"
                 )
             vehicle = impact_ids.index(vehicle_id)
         if kind in ("impulse_ratio", "impulse_ratio_fraction") and (
@@ -572,8 +857,8 @@ def _unknowns(case: Case, impact_ids, specs, known: Known, impulse_kind: str, cr
             raise ValueError(f"{field} = {name!r}: the [impact] section gives {given}; make that the unknown")
         if kind == "stiffness" and not crush_available:
             raise ValueError(
-                f"{field} = {name!r}: a crush stiffness is unknown only where both impacting vehicles "
-                "have crush profiles"
+                f"{field} = {name!r}: a crush stiffness is unknown only where every impacting vehicle "
+                "has a crush profile (both, or the one against a fixed object)"
             )
         default = _DEFAULT_PRIORS[kind](case, kind, specs[vehicle] if vehicle >= 0 else None, vehicle, known)
         unknowns.append(_with_override(name, kind, vehicle, default, case.solve.priors.get(name)))

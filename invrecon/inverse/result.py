@@ -19,21 +19,23 @@ from functools import partial
 import jax
 import jax.numpy as jnp
 import numpy as np
-from scipy.stats import qmc
+from scipy.stats import chi2, qmc
 
 from invrecon.inverse.crash3 import Crash3Estimate, crash3_estimate, turn_variants
 from invrecon.inverse.export_cache import exported_call
 from invrecon.inverse.problem import (
     LARGE_RESIDUAL,
+    PENALTY_RESIDUALS,
     SPEED_KIND,
     Problem,
     impact_at,
     predict,
     residuals_from_prediction,
 )
-from invrecon.inverse.solvers import LeastSquaresResult, objective_batch, solve_starts
+from invrecon.inverse.solvers import STOP_REASONS, LeastSquaresResult, objective_batch, solve_starts
 from invrecon.models.geometry import unrotate
 from invrecon.models.impact import clock_direction
+from invrecon.units import STANDARD_GRAVITY
 
 Z95 = 1.959963984540054
 """Two-sided 95 % quantile of the standard normal."""
@@ -49,7 +51,9 @@ METHODS = ("optax", "casadi", "crash3")
 
 SECONDARY_ITERATIONS = 15
 """Levenberg-Marquardt iterations at most for the starts after the first (they look for a second
-basin; the first start, from the crash3 estimate, runs to convergence)."""
+basin; the first start, from the crash3 estimate, runs to convergence). A secondary start that
+reaches this cap at an objective below every converged start's is run on from where it stopped, up
+to ``solve.max_iterations`` in all."""
 
 SCREEN_POINTS = 64
 """Points of the speed screening that seeds the secondary starts: a Sobol sequence over the impact
@@ -59,6 +63,10 @@ each."""
 SCREEN_SEPARATION = 0.25
 """A candidate seeds a secondary start only where some impact speed differs by more than this
 fraction from the main start's and from every seed chosen before it."""
+
+TURN_ROWS = 9
+"""Rows of the objectives of the turn-count seeds: the main start and the eight neighbouring turn
+counts, padded with the main start where fewer are in bounds (one shape, so one compilation)."""
 
 SEED_OBJECTIVE_RATIO = 10.0
 """A candidate seeds a secondary start only where its objective is at most this many times the main
@@ -77,6 +85,56 @@ class Estimate:
     def as_dict(self, factor: float = 1.0) -> dict[str, float | None]:
         scale = lambda v: None if v is None else float(v) * factor  # noqa: E731
         return {"value": scale(self.value), "lo": scale(self.lo), "hi": scale(self.hi)}
+
+
+@dataclasses.dataclass(frozen=True)
+class Misfit:
+    """How well the optimum fits the evidence, apart from whether the search converged.
+
+    ``residuals`` counts the weighted residuals in use (the evidence the case gives and the priors
+    that are not flat), ``degrees_of_freedom`` is that less the number of unknowns, ``chi_square``
+    is ``sum(r^2) = 2 * objective`` and ``p_value`` its upper tail on those degrees of freedom (None
+    without a positive count): the chance of a worse fit if the model and the stated sds were right.
+    ``largest`` names the weighted residual furthest from zero [sd]. Only a residual beyond
+    :data:`LARGE_RESIDUAL` sd makes the result not fit (``Result.fit_ok``).
+    """
+
+    objective: float
+    residuals: int
+    degrees_of_freedom: int
+    chi_square: float
+    p_value: float | None
+    largest: str | None
+    largest_value: float | None
+
+    def as_dict(self) -> dict[str, float | int | str | None]:
+        return {
+            "objective": self.objective,
+            "residuals": self.residuals,
+            "degrees_of_freedom": self.degrees_of_freedom,
+            "chi_square": self.chi_square,
+            "p_value": self.p_value,
+            "largest_residual": self.largest,
+            "largest_residual_sd": self.largest_value,
+        }
+
+
+def misfit_summary(residuals: dict[str, float], unknowns: int) -> Misfit:
+    """The :class:`Misfit` of the weighted residuals in use (name -> value [sd]) with ``unknowns``
+    unknowns; a penalty (:data:`PENALTY_RESIDUALS`) counts only where it is not zero."""
+    residuals = {n: v for n, v in residuals.items() if n not in PENALTY_RESIDUALS or v != 0.0}
+    chi_square = float(sum(v * v for v in residuals.values()))
+    dof = len(residuals) - unknowns
+    largest = max(residuals, key=lambda n: abs(residuals[n])) if residuals else None
+    return Misfit(
+        objective=0.5 * chi_square,
+        residuals=len(residuals),
+        degrees_of_freedom=dof,
+        chi_square=chi_square,
+        p_value=float(chi2.sf(chi_square, dof)) if dof > 0 else None,
+        largest=largest,
+        largest_value=None if largest is None else float(residuals[largest]),
+    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -109,6 +167,8 @@ class VehicleResult:
     separation: SeparationEstimate | None = None
     """The separation state with its intervals (``separation_velocity`` and ``separation_yaw_rate``
     are its values)."""
+    skid_start_speed: Estimate | None = None
+    """The speed at the start of the pre-impact skid marks, where the case gives them."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -132,6 +192,8 @@ class Result:
     """Residual-and-Jacobian evaluations of the JAX model (all starts)."""
     residual_evaluations: int
     """Evaluations of the residuals alone (rejected trials, line-search points)."""
+    misfit: Misfit | None = None
+    """The fit to the evidence (None for the closed form, which has no residuals)."""
 
     @property
     def fit_ok(self) -> bool:
@@ -246,8 +308,12 @@ def solve_problem(problem: Problem, method: str = "optax") -> Result:
     batch = _solve_starts(problem, estimate, start, speed_slots, problem.case.solve.starts)
     objectives = np.asarray(batch.objective)
     converged = np.asarray(batch.converged)
-    order = np.argsort(np.where(np.isfinite(objectives), objectives, np.inf))
-    best = int(order[0])
+    ranked = np.where(np.isfinite(objectives), objectives, np.inf)
+    order = np.argsort(ranked)
+    # The lowest of the converged starts and the main start: a secondary start that did not converge
+    # (at its cap, and run on) is no answer, and is reported only where no start converged.
+    eligible = converged | (np.arange(len(objectives)) == 0) if converged.any() else np.ones_like(converged)
+    best = int(order[np.argmax(eligible[order])])
     theta = np.asarray(batch.theta[best])
     jacobian = np.asarray(batch.jacobian[best])
     ok = bool(converged[best])
@@ -265,12 +331,26 @@ def solve_problem(problem: Problem, method: str = "optax") -> Result:
         ):
             basins.append((float(objectives[k]), speeds))
     message = "Levenberg-Marquardt converged" if ok else "Levenberg-Marquardt did not converge"
-    message += f" (best of {len(objectives)} starts, {iterations} iterations)"
+    message += (
+        f" (best of {len(objectives)} starts, {iterations} iterations: "
+        f"{STOP_REASONS[int(batch.stop[best])]}, EDM {float(batch.edm[best]):.2g})"
+    )
     if crash3_note:
         message += f"; {crash3_note}"
-    return _assemble(
+    lower_points = [
+        f"start {k + 1} stopped at objective {objectives[k]:.6g} without converging "
+        f"({STOP_REASONS[int(batch.stop[k])]})"
+        for k in order
+        if not converged[k] and objectives[k] < objective
+    ]
+    result = _assemble(
         problem, method, ok, message, theta, jacobian, objective, basins, estimate, iterations, evaluations
     )
+    if ok and lower_points:
+        result = dataclasses.replace(
+            result, warnings=(*result.warnings, "below the reported optimum: " + "; ".join(lower_points))
+        )
+    return result
 
 
 def _casadi_result(problem, start, speed_slots, estimate, crash3_note) -> Result:
@@ -320,7 +400,31 @@ def _solve_starts(
         first = main.result()
     if others is None:
         return first
-    return jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a, b]), first, others)
+    batch = jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a, b]), first, others)
+    return _run_on(problem, batch, limit - cap)
+
+
+def _run_on(problem: Problem, batch: LeastSquaresResult, iterations: int) -> LeastSquaresResult:
+    """The secondary starts that stopped at their cap below every converged start's objective, run
+    on from where they stopped for up to ``iterations`` more iterations (``batch`` with their rows
+    replaced; iterations and evaluations add up)."""
+    objectives = np.asarray(batch.objective)
+    converged = np.asarray(batch.converged)
+    best = float(np.min(objectives[converged], initial=np.inf))
+    rows = [k for k in range(1, len(objectives)) if int(batch.stop[k]) == 0 and objectives[k] < best]
+    if not rows or iterations <= 0:
+        return batch
+    more = solve_starts(problem, np.asarray(batch.theta)[rows], [iterations] * len(rows))
+    added = {"iterations", "evaluations", "residual_evaluations"}
+    index = jnp.asarray(rows)
+
+    def merged(field: str) -> jax.Array:
+        value = getattr(more, field)
+        if field in added:
+            value = value + getattr(batch, field)[index]
+        return getattr(batch, field).at[index].set(value)
+
+    return LeastSquaresResult(*(merged(field) for field in LeastSquaresResult._fields))
 
 
 def _screened_starts(
@@ -343,7 +447,8 @@ def _screened_starts(
             row[i] = speeds[problem.unknowns[i].vehicle]
         if np.all((row >= lower) & (row <= upper)):
             turned.append(row)
-    objectives = _objectives(problem, np.array(turned))
+    padded = np.array(turned + [start] * (TURN_ROWS - len(turned)))
+    objectives = _objectives(problem, padded)[: len(turned)]
     threshold = SEED_OBJECTIVE_RATIO * objectives[0]
     chosen = [turned[k] for k in 1 + np.argsort(objectives[1:]) if objectives[k] <= threshold][:count]
     if len(chosen) == count:
@@ -355,7 +460,7 @@ def _screened_starts(
     for k in np.argsort(objectives):
         if len(chosen) >= count or not objectives[k] <= threshold:
             break
-        ratios = [screened[k, speed_slots] / c[speed_slots] for c in [start, *chosen]]
+        ratios = [screened[k, speed_slots] / np.maximum(c[speed_slots], 0.1) for c in [start, *chosen]]
         if all(np.max(np.abs(ratio - 1.0)) > SCREEN_SEPARATION for ratio in ratios):
             chosen.append(screened[k])
     return np.array(chosen).reshape(-1, len(start))
@@ -396,7 +501,7 @@ def _assemble(
         warnings.append("a vehicle did not come to rest within simulation.max_time")
     unknowns = dict(zip(problem.names, _estimates(theta, cov), strict=True))
     vehicles = {}
-    for i, vid in enumerate(problem.vehicle_ids):
+    for i, vid in problem.moving:
         spec = problem.case.vehicle(vid)
         measured = (spec.rest.x, spec.rest.y, spec.rest.heading) if spec.rest is not None else None
         vehicles[vid] = VehicleResult(
@@ -415,6 +520,7 @@ def _assemble(
             separation=SeparationEstimate(
                 per["separation"][i], per["vx"][i], per["vy"][i], per["yaw_rate"][i]
             ),
+            skid_start_speed=skid_start_speed(problem, vid, per["speed"][i]),
         )
     return Result(
         method=method,
@@ -432,7 +538,30 @@ def _assemble(
         iterations=int(iterations),
         evaluations=evaluations[0],
         residual_evaluations=evaluations[1],
+        misfit=misfit_summary(residual_map, len(problem.unknowns)),
     )
+
+
+def skid_start_speed(problem: Problem, vehicle_id: str, impact_speed: Estimate) -> Estimate | None:
+    """The speed at the start of a vehicle's pre-impact skid marks, with its 95 % interval.
+
+    ``v_0 = sqrt(v^2 + 2 f g d)`` (work-energy over the skid length d at drag factor f); the
+    interval adds, by the delta method, the impact speed's uncertainty (from its interval) and the
+    sds of d and f given with the marks. None where the case gives no skid marks.
+    """
+    skid = next(v.skid for v in problem.case.solve.vehicles if v.id == vehicle_id)
+    if skid is None:
+        return None
+    v, f, d = impact_speed.value, skid.drag_factor, skid.length
+    v0 = math.sqrt(v**2 + 2.0 * f * STANDARD_GRAVITY * d)
+    if impact_speed.lo is None:
+        return Estimate(v0)
+    sd_v = (impact_speed.hi - impact_speed.lo) / (2.0 * Z95)
+    sd = math.hypot(
+        v * sd_v, STANDARD_GRAVITY * d * skid.drag_factor_sd, STANDARD_GRAVITY * f * skid.length_sd
+    )
+    sd /= v0
+    return Estimate(v0, v0 - Z95 * sd, v0 + Z95 * sd)
 
 
 def active_residuals(problem: Problem) -> list[bool]:
@@ -443,13 +572,17 @@ def active_residuals(problem: Problem) -> list[bool]:
     active.append(bool(e.crush_weight))
     active += [bool(w) for w in np.asarray(e.edr_speed_weight)]
     active += [bool(w) for w in np.asarray(e.edr_delta_v_weight)]
+    active += [bool(w) for w in np.repeat(np.asarray(e.separation_velocity_weight), 2)]
+    active += [bool(w) for w in np.asarray(e.separation_yaw_rate_weight)]
+    active += [bool(w) for w in np.asarray(e.travel_direction_weight)]
+    active.append(True)
     active += [bool(w) for w in np.asarray(e.prior_weight)]
     return active
 
 
 def _crash3_result(problem: Problem, estimate: Crash3Estimate) -> Result:
     vehicles = {}
-    for i, vid in enumerate(problem.vehicle_ids):
+    for i, vid in problem.moving:
         heading = float(problem.known.heading[i])
         direction = float(problem.known.direction[i])
         impact_velocity = estimate.impact_speed[i] * np.array([math.cos(direction), math.sin(direction)])
@@ -473,7 +606,7 @@ def _crash3_result(problem: Problem, estimate: Crash3Estimate) -> Result:
             separation_velocity=tuple(float(v) for v in estimate.separation_velocity[i]),
             separation_yaw_rate=float(estimate.separation_yaw_rate[i]),
             rest_predicted=None,
-            rest_measured=(spec.rest.x, spec.rest.y, spec.rest.heading),
+            rest_measured=(spec.rest.x, spec.rest.y, spec.rest.heading) if spec.rest is not None else None,
             separation=SeparationEstimate(
                 Estimate(float(np.hypot(*estimate.separation_velocity[i]))),
                 Estimate(float(estimate.separation_velocity[i][0])),
@@ -486,10 +619,14 @@ def _crash3_result(problem: Problem, estimate: Crash3Estimate) -> Result:
         for u in problem.unknowns
         if u.kind == SPEED_KIND
     }
+    speeds = estimate.impact_speed[[i for i, _ in problem.moving]]
+    message = f"closed form: {estimate.method}"
+    if estimate.condition_number is not None:
+        message += f" (condition number {estimate.condition_number:.3g})"
     return Result(
         method="crash3",
-        converged=bool(np.all(np.isfinite(estimate.impact_speed)) and np.all(estimate.impact_speed > 0)),
-        message=f"closed form: {estimate.method} (condition number {estimate.condition_number:.3g})",
+        converged=bool(np.all(np.isfinite(speeds)) and np.all(speeds > 0)),
+        message=message,
         objective=float("nan"),
         theta=np.asarray(estimate.impact_speed),
         unknowns=unknowns,

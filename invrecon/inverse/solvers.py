@@ -42,22 +42,60 @@ ADAM_LEARNING_RATE = 0.05
 """Adam step size on the scaled unknowns (one unit = the unknown's typical uncertainty)."""
 
 COST_TOLERANCE = 1e-6
-"""Converged when an accepted step lowers the objective by less than this fraction (plus 1e-12)."""
+"""The cost has stalled when :data:`STALL_STEPS` accepted steps in a row each lower the objective by
+less than this fraction of it (plus 1e-12); converged where that happens near a stationary point
+(:data:`STATIONARY_EDM`)."""
+
+STALL_STEPS = 2
+"""Accepted steps in a row with a decrease below :data:`COST_TOLERANCE` that make a stalled cost."""
 
 STEP_TOLERANCE = 1e-5
-"""Converged when the scaled step is below this size (the unknowns are scaled by their prior
-uncertainty, so 1e-5 of a standard deviation)."""
+"""Converged near a stationary point (:data:`STATIONARY_EDM`) when the next scaled step is below
+this size relative to ``1 + max |z|`` (the unknowns are scaled by their prior uncertainty, so about
+1e-5 of a standard deviation times the largest scaled unknown)."""
 
 GRADIENT_TOLERANCE = 1e-5
-"""Converged when the largest projected, scaled gradient component is below this."""
+"""Converged when the largest projected, scaled gradient component is below this times
+``1 + objective``."""
+
+STATIONARY_EDM = 1e-2
+"""A point is near a stationary point when its EDM (:data:`EDM_TOLERANCE`) is below this times
+``1 + objective``: a full Gauss-Newton step would lower the objective by less than that. The
+trajectories' fixed time step leaves steps and bumps in the objective, and they grow with the
+residuals (a jump ``d`` of each weighted residual moves the objective by about ``|r| d``): about
+1e-3 where the model fits the evidence, up to 0.08 where the residuals are 3 to 4 sd
+(docs/inverse.md). There the smooth model of the objective that the Jacobian gives does not hold
+beyond that scale, and a search that follows it stalls on a step of the objective. Only near a
+stationary point do a stalled cost, a vanishing step or a streak of rejected steps count as
+convergence; the unknowns are then within about sqrt(2 EDM) standard deviations (0.14 for an
+objective near 0) of the optimum of the local quadratic model."""
+
+MAX_DAMPING = 1e12
+"""Damping beyond which the search stops (a streak of rejected trials): converged where the point
+is near a stationary point (:data:`STATIONARY_EDM`), else not converged."""
+
+STOP_REASONS = (
+    "iteration limit reached",
+    "projected gradient below its tolerance",
+    "distance to the minimum (EDM) below its tolerance",
+    "step below its tolerance near a stationary point",
+    "cost stalled near a stationary point",
+    "no step lowers the objective near a stationary point",
+    "no step lowers the objective away from a stationary point",
+    "the residuals are not finite at the start",
+)
+"""Why :func:`least_squares` stopped (``LeastSquaresResult.stop`` indexes this): 1 to 5 are
+convergence; 0 (the iteration limit), 6 and 7 are not."""
 
 EDM_TOLERANCE = 1e-4
 """Converged when the estimated distance to the minimum, EDM = g^T (J^T J)^-1 g / 2 (the decrease of
-the objective a full Gauss-Newton step predicts), is below this. MINUIT's MIGRAD criterion
-EDM < 0.002 * tolerance * UP with its default tolerance 0.1 and UP = 0.5 for a negative log
-posterior: the unknowns are then within about sqrt(2 EDM) = 0.014 standard deviations of the
-optimum. The trajectories' fixed steps make the objective slightly rough at that scale, where the
-other criteria would go on chasing improvements of 1e-3 in the objective."""
+the objective a full Gauss-Newton step predicts), is below this times ``1 + objective``. MINUIT's
+MIGRAD criterion EDM < 0.002 * tolerance * UP with its default tolerance 0.1 and UP = 0.5 for a
+negative log posterior: the unknowns are then within about sqrt(2 EDM) = 0.014 standard deviations
+of the optimum. The trajectories' fixed steps make the objective slightly rough at that scale, where
+the other criteria would go on chasing improvements of 1e-3 in the objective; the steps grow with
+the residuals (:data:`STATIONARY_EDM`), hence the factor: at an objective of 3, jumps of 3e-4 stop
+searches at an EDM of 1.5e-4 to 3.5e-4 (the coverage study, docs/inverse.md)."""
 
 
 class LeastSquaresResult(NamedTuple):
@@ -72,8 +110,12 @@ class LeastSquaresResult(NamedTuple):
     iterations : Levenberg-Marquardt iterations.
     evaluations : residual-and-Jacobian evaluations (each one forward pass plus one tangent per
         unknown): at the start and at each accepted point (under ``vmap``, at every trial).
-    converged : whether a tolerance (cost, step, gradient or EDM) was met before the iteration limit.
+    converged : whether a stopping rule of convergence was met before the iteration limit (gradient,
+        EDM, or near a stationary point a small step or a stalled cost; :data:`STOP_REASONS`).
     residual_evaluations : evaluations of the residuals alone (the rejected trials).
+    edm : [-] the estimated distance to the minimum, g^T (J^T J)^-1 g / 2, at the last point (on
+        the unknowns not held at a bound).
+    stop : index into :data:`STOP_REASONS`: why the search stopped.
     """
 
     theta: Array
@@ -84,6 +126,8 @@ class LeastSquaresResult(NamedTuple):
     evaluations: Array
     converged: Array
     residual_evaluations: Array
+    edm: Array
+    stop: Array
 
 
 def residuals_and_jacobian(fun, x: Array) -> tuple[Array, Array]:
@@ -142,11 +186,24 @@ def least_squares(
 
     .. math:: (J^T J + \\lambda\\,\\mathrm{diag}(J^T J))\\,\\delta = -J^T r
 
-    (Marquardt's scaling), projects ``z + delta`` onto the bounds and accepts it when the gain ratio
-    ``rho`` = actual / predicted reduction is positive; then ``lambda *= max(1/3, 1 - (2 rho - 1)^3)``,
-    else ``lambda *= nu``, ``nu *= 2`` (Nielsen). Non-finite residuals reject the step. A trial costs
-    one residual evaluation; the Jacobian is evaluated only where a trial is accepted (``lax.cond``;
-    under ``vmap`` both branches run, so a batch evaluates it at every trial).
+    (Marquardt's scaling) for the free unknowns: one at a bound that the gradient ``g = J^T r``
+    pushes outwards is held there (the active set; solving for it too and clipping afterwards can
+    turn the step uphill, and the search would zig-zag along the bound). It projects ``z + delta``
+    onto the bounds and accepts it when the gain ratio ``rho`` = actual / predicted reduction is
+    positive; then ``lambda *= max(1/3, 1 - (2 rho - 1)^3)``, else ``lambda *= nu``, ``nu *= 2``
+    (Nielsen). Non-finite residuals reject the step. A trial costs one residual evaluation; the
+    Jacobian is evaluated only where a trial is accepted (``lax.cond``; under ``vmap`` both branches
+    run, so a batch evaluates it at every trial).
+
+    It stops, converged, on stationarity alone, never on the size of the residuals (evidence that
+    the model cannot fit exactly leaves them large at the optimum): the largest free, scaled gradient
+    component below :data:`GRADIENT_TOLERANCE` ``(1 + cost)``; the EDM ``g^T (J^T J)^-1 g / 2`` on
+    the free unknowns below :data:`EDM_TOLERANCE` ``(1 + cost)``; or, near a stationary point (EDM below
+    :data:`STATIONARY_EDM` ``(1 + cost)``), a next step below :data:`STEP_TOLERANCE`, a cost that
+    stalled (:data:`STALL_STEPS` accepted steps in a row each below :data:`COST_TOLERANCE`) or the
+    damping beyond :data:`MAX_DAMPING` (no step lowers the objective: a step of the time-stepped
+    objective). It stops without converging at ``max_iterations``, or where the damping passes
+    :data:`MAX_DAMPING` away from a stationary point. ``stop`` says which (:data:`STOP_REASONS`).
     """
     lo, hi = lower / scale, upper / scale
     optimiser = optax.adam(ADAM_LEARNING_RATE)
@@ -168,8 +225,10 @@ def least_squares(
         nu=jnp.asarray(2.0),
         passes=jnp.asarray(0),
         jacobians=jnp.asarray(0),
+        edm=jnp.asarray(jnp.inf),
+        stalls=jnp.asarray(0),
+        stop=jnp.asarray(0),
         done=jnp.asarray(False),
-        converged=jnp.asarray(False),
     )
     limit = 1 + adam_steps + max_iterations
 
@@ -191,19 +250,38 @@ def least_squares(
         damping, nu = _nielsen_damping(s.damping, s.nu, rho, in_lm, lm_accept)
 
         gradient = J.T @ r
+        # Unknowns at a bound that the gradient pushes outwards are held there (the active set).
+        free = ~(((z <= lo) & (gradient > 0)) | ((z >= hi) & (gradient < 0)))
+        free_gradient = jnp.where(free, gradient, 0.0)
         updates, opt_state = optimiser.update(gradient, s.opt_state, z)
         adam_next = jnp.clip(optax.apply_updates(z, updates), lo, hi)
-        lm_next, predicted = _marquardt_step(z, r, J, damping, lo, hi)
+        lm_next, predicted = _marquardt_step(z, gradient, J, damping, free, lo, hi)
         next_is_adam = s.passes + 1 <= adam_steps
         trial = jnp.where(next_is_adam, adam_next, lm_next)
 
-        free_gradient = jnp.where(((z <= lo) & (gradient > 0)) | ((z >= hi) & (gradient < 0)), 0.0, gradient)
+        edm = _distance_to_minimum(free_gradient, jnp.where(free[None, :], J, 0.0))
+        stationary = in_lm & (edm <= STATIONARY_EDM * (1.0 + cost))
         flat = jnp.max(jnp.abs(free_gradient)) <= GRADIENT_TOLERANCE * (1.0 + cost)
-        near = in_lm & (_distance_to_minimum(free_gradient, J) <= EDM_TOLERANCE)
-        small_cost = in_lm & lm_accept & (s.cost - c_t <= COST_TOLERANCE * s.cost + 1e-12)
+        near = in_lm & (edm <= EDM_TOLERANCE * (1.0 + cost))
         small_step = jnp.max(jnp.abs(trial - z)) <= STEP_TOLERANCE * (1.0 + jnp.max(jnp.abs(z)))
-        converged = ~next_is_adam & (flat | small_cost | small_step | near)
-        stuck = damping > 1e12
+        small_decrease = s.cost - c_t <= COST_TOLERANCE * s.cost + 1e-12
+        stalls = jnp.where(in_lm & lm_accept, jnp.where(small_decrease, s.stalls + 1, 0), s.stalls)
+        stalled = stalls >= STALL_STEPS
+        stuck = damping > MAX_DAMPING
+        finite = jnp.isfinite(cost)
+        stop = jnp.select(
+            [
+                ~finite,
+                flat,
+                near,
+                stationary & small_step,
+                stationary & stalled,
+                stuck & stationary,
+                stuck,
+            ],
+            [7, 1, 2, 3, 4, 5, 6],
+            0,
+        )
         return _LMState(
             z,
             r,
@@ -216,8 +294,10 @@ def least_squares(
             nu,
             s.passes + 1,
             s.jacobians + accept.astype(s.jacobians.dtype),
-            converged | stuck,
-            converged & ~stuck,
+            edm,
+            stalls,
+            stop,
+            ~next_is_adam & (stop > 0),
         )
 
     state = jax.lax.while_loop(cond, body, state)
@@ -228,8 +308,10 @@ def least_squares(
         jacobian=state.J / scale[None, :],
         iterations=jnp.maximum(state.passes - 1 - adam_steps, 0),
         evaluations=state.jacobians,
-        converged=state.converged,
+        converged=state.done & (state.stop >= 1) & (state.stop <= 5),
         residual_evaluations=state.passes - state.jacobians,
+        edm=state.edm,
+        stop=jnp.where(state.done, state.stop, 0),
     )
 
 
@@ -247,17 +329,22 @@ class _LMState(NamedTuple):
     nu: Array
     passes: Array
     jacobians: Array
+    edm: Array
+    stalls: Array
+    stop: Array
     done: Array
-    converged: Array
 
 
-def _marquardt_step(z, r, J, damping, lo, hi):
+def _marquardt_step(z, g, J, damping, free, lo, hi):
     """The projected Levenberg-Marquardt trial point and the reduction of the cost it predicts:
-    (J^T J + lambda diag(J^T J)) delta = -J^T r, z + delta clipped to [lo, hi]."""
-    g = J.T @ r
+    (J^T J + lambda diag(J^T J)) delta = -J^T r on the free unknowns (``free``; the others, held at
+    their bounds, do not move), z + delta clipped to [lo, hi]."""
+    pair = free[:, None] & free[None, :]
     A = J.T @ J
     diagonal = jnp.maximum(jnp.diag(A), 1e-12 * jnp.max(jnp.diag(A)) + 1e-30)
-    step = jnp.clip(z + jnp.linalg.solve(A + damping * jnp.diag(diagonal), -g), lo, hi) - z
+    reduced = jnp.where(pair, A + damping * jnp.diag(diagonal), 0.0) + jnp.diag(jnp.where(free, 0.0, 1.0))
+    delta = jnp.where(free, jnp.linalg.solve(reduced, jnp.where(free, -g, 0.0)), 0.0)
+    step = jnp.clip(z + delta, lo, hi) - z
     return z + step, -(g @ step + 0.5 * step @ A @ step)
 
 

@@ -27,6 +27,7 @@ from invrecon.models.impact import (
     collinear_impact,
     crash_linear_momentum,
     critical_impulse_ratio,
+    fixed_body,
     planar_impact,
 )
 from invrecon.models.spin import spin2_separation
@@ -58,6 +59,7 @@ __all__ = [
     "energy_correction_factor",
     "energy_equivalent_speed",
     "fiala_force",
+    "fixed_body",
     "planar_impact",
     "rest_state",
     "rest_state_forward",

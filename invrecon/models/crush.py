@@ -18,7 +18,8 @@ the force on the vehicle comes from, clockwise from the forward axis (0 = 12 o'c
 90 = 3 o'clock).
 A profile's depths C1..Cn are equally spaced over the damage width; on the front and the rear, C1 is
 at the left (-y) end; on the left and right sides, C1 is at the front (+x) end. These are invrecon's
-conventions (stated in vehicle axes so that no viewing direction is needed).
+conventions (stated in vehicle axes so that no viewing direction is needed); a case file may put C1
+at the other end (``c1_end``), and :mod:`invrecon.case.crush` turns its profile into this order.
 
 References
 ----------
@@ -329,9 +330,10 @@ def energy_correction_factor(
     ``form="revised"``: :math:`1 + \mu_v \tan|\alpha|` (seed 001, 'Energy Correction Factor',
     eq. (1) of that section), with :math:`|\alpha|` limited to 60 deg (about 1.95 at mu_v = 0.55).
 
-    Inside JAX the angle is clipped to the limit, as CRASH3 does; the case loader and the command
-    line refuse an angle beyond the limit with
-    :func:`invrecon.validation.validate_correction_angle`.
+    The angle is capped at the limit, as CRASH3 does (the limit is
+    :func:`invrecon.validation.correction_angle_limit`): only the correction is capped, while the
+    full PDOF still sets the moment arm (:func:`signed_moment_arm`) and the direction of the delta-V
+    (:func:`delta_v_components`).
 
     Parameters
     ----------
@@ -433,6 +435,79 @@ def principal_force_moment_arm(pdof: jnp.ndarray, point_x: jnp.ndarray, point_y:
         h [m], non-negative.
     """
     return jnp.abs(point_x * jnp.sin(pdof) - point_y * jnp.cos(pdof))
+
+
+def signed_moment_arm(pdof: jnp.ndarray, point_x: jnp.ndarray, point_y: jnp.ndarray) -> jnp.ndarray:
+    r"""Signed moment arm of a principal force through a point: positive when it yaws the vehicle
+    clockwise seen from above (SAE, z down).
+
+    .. math:: h_s = x f_y - y f_x, \quad f = -(\cos\theta, \sin\theta)
+
+    with theta the PDOF (the force comes from theta, so it acts along f); |h_s| is
+    :func:`principal_force_moment_arm`.
+
+    Parameters
+    ----------
+    pdof : array
+        Principal direction of force, clockwise from forward [rad].
+    point_x, point_y : array
+        The point of application (the damage centroid or the impact centre) in vehicle axes [m].
+
+    Returns
+    -------
+    array
+        h_s [m].
+    """
+    return -point_x * jnp.sin(pdof) + point_y * jnp.cos(pdof)
+
+
+def delta_v_components(delta_v: jnp.ndarray, pdof: jnp.ndarray) -> tuple[jnp.ndarray, jnp.ndarray]:
+    r"""Longitudinal and lateral components of a delta-V along the principal force, vehicle axes.
+
+    .. math:: (\Delta V_x, \Delta V_y) = -\Delta V (\cos\theta, \sin\theta)
+
+    Parameters
+    ----------
+    delta_v : array
+        Magnitude of the CG's speed change [m/s].
+    pdof : array
+        Principal direction of force, clockwise from forward [rad].
+
+    Returns
+    -------
+    longitudinal, lateral : array
+        [m/s], x forward, y right (a frontal impact gives a negative longitudinal delta-V).
+    """
+    return -delta_v * jnp.cos(pdof), -delta_v * jnp.sin(pdof)
+
+
+def yaw_rate_change(
+    mass: jnp.ndarray, yaw_inertia: jnp.ndarray, delta_v: jnp.ndarray, arm: jnp.ndarray
+) -> jnp.ndarray:
+    r"""Change of yaw rate from the impulse of a principal force (angular impulse about the CG).
+
+    .. math:: \Delta\omega = \frac{M \Delta V h_s}{I_z}
+
+    The impulse M dV acts along the principal force at the signed arm h_s
+    (:func:`signed_moment_arm`).
+
+    Parameters
+    ----------
+    mass : array
+        [kg]
+    yaw_inertia : array
+        I_z [kg m^2].
+    delta_v : array
+        Magnitude of the CG's speed change [m/s].
+    arm : array
+        Signed moment arm h_s [m].
+
+    Returns
+    -------
+    array
+        Delta-omega [rad/s], clockwise positive.
+    """
+    return mass * delta_v * arm / yaw_inertia
 
 
 def damage_centroid(

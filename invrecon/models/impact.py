@@ -255,12 +255,12 @@ def angular_momentum_residuals(
 
 @pytree
 class ImpactVehicle:
-    """One vehicle's inputs to :func:`planar_impact`.
+    """One vehicle's inputs to :func:`planar_impact`, or a fixed body's (:func:`fixed_body`).
 
     Attributes
     ----------
-    mass : [kg] > 0.
-    yaw_inertia : [kg m^2] > 0.
+    mass : [kg] > 0; ``inf`` for a fixed body.
+    yaw_inertia : [kg m^2] > 0; ``inf`` for a fixed body.
     impact_centre : [m] shape (2,), the impact centre relative to the CG in the vehicle frame
         (x forward, y right).
     heading : [rad] clockwise from the global x axis.
@@ -288,6 +288,7 @@ class PlanarImpact:
     critical_impulse_ratio : [-] mu0, the ratio that ends tangential sliding at the impact centre.
     post_velocity : [m/s] shape (2, 2), global CG velocities after the impact.
     post_yaw_rate : [rad/s] shape (2,).
+    yaw_rate_change : [rad/s] shape (2,), post minus pre yaw rate.
     delta_v : [m/s] shape (2,), magnitudes of the CG velocity changes.
     delta_v_components : [m/s] shape (2, 2), (longitudinal, lateral) changes in each vehicle frame.
     pdof : [rad] shape (2,), principal direction of force: where the force on the vehicle comes
@@ -309,6 +310,7 @@ class PlanarImpact:
     critical_impulse_ratio: Array
     post_velocity: Array
     post_yaw_rate: Array
+    yaw_rate_change: Array
     delta_v: Array
     delta_v_components: Array
     pdof: Array
@@ -320,6 +322,40 @@ class PlanarImpact:
     energy_loss_normal: Array
     energy_loss_tangential: Array
     physical: Array
+
+
+def fixed_body(impact_centre=(0.0, 0.0), heading=0.0) -> ImpactVehicle:
+    """An immovable collision partner (a rigid barrier, a pole) as an input of :func:`planar_impact`.
+
+    The body has infinite mass and yaw inertia and stands still. :func:`planar_impact` takes each
+    body's ``1/m`` and ``1/I``, which are exactly 0 here: the matrix ``W`` is the vehicle's alone, so
+    the result is the one-body (barrier) limit exactly, not approximately; the body's post-impact
+    velocity, yaw rate and delta-V are 0 and its kinetic energy is 0 (never ``inf * 0``).
+
+    Parameters
+    ----------
+    impact_centre : [m] shape (2,), the impact centre relative to the body's reference point in its
+        frame (a pole's axis, a point of a barrier face); it does not enter the impulse.
+    heading : [rad] the body's orientation (a barrier face's outward normal), for drawing.
+
+    Returns
+    -------
+    ImpactVehicle
+
+    Notes
+    -----
+    With ``1/m_2 = 0`` and ``1/I_2 = 0``, ``W_nn = 1/m_1 + r_{1t}^2 / I_1`` and, for a frictionless
+    contact (``mu = 0``), ``P_n = -(1 + e) v_n / (1/m_1 + r_{1t}^2/I_1)``: a central frontal impact
+    at ``v`` into a rigid barrier gives ``delta_v = (1 + e) v`` (Brach and Brach, ch. 4).
+    """
+    return ImpactVehicle(
+        mass=jnp.inf,
+        yaw_inertia=jnp.inf,
+        impact_centre=jnp.asarray(impact_centre, dtype=float),
+        heading=heading,
+        velocity=jnp.zeros(2),
+        yaw_rate=0.0,
+    )
 
 
 def _impact_geometry(vehicle1: ImpactVehicle, vehicle2: ImpactVehicle, crush_plane_angle):
@@ -397,6 +433,9 @@ def clock_direction(pdof):
 
 
 def _kinetic_energy(mass, yaw_inertia, velocity, yaw_rate):
+    # A fixed body (infinite mass and inertia, :func:`fixed_body`) never moves: its energy is 0.
+    mass = jnp.where(jnp.isinf(mass), 0.0, mass)
+    yaw_inertia = jnp.where(jnp.isinf(yaw_inertia), 0.0, yaw_inertia)
     return 0.5 * mass * jnp.sum(velocity**2, axis=-1) + 0.5 * yaw_inertia * yaw_rate**2
 
 
@@ -414,7 +453,8 @@ def planar_impact(
     Assumes rigid bodies in plane motion, an instantaneous impact (no motion, no tire forces during
     contact), a single impulse at the impact centre, Newton-like restitution of the normal relative
     velocity there (``v_n' = -e v_n``) and a fixed ratio ``mu = P_t / P_n`` of the tangential to the
-    normal impulse.
+    normal impulse. Either body (not both) may be a fixed one (:func:`fixed_body`): a vehicle into a
+    rigid barrier or a pole.
 
     Parameters
     ----------
@@ -507,6 +547,7 @@ def planar_impact(
         critical_impulse_ratio=mu0,
         post_velocity=post_velocity,
         post_yaw_rate=post_yaw_rate,
+        yaw_rate_change=post_yaw_rate - pre_yaw_rate,
         delta_v=safe_norm(delta_global),
         delta_v_components=delta_local,
         pdof=pdof,
@@ -552,6 +593,17 @@ def validate_planar_impact(
         values += [*jnp.ravel(jnp.asarray(vehicle.velocity)), vehicle.yaw_rate]
         if not all(math.isfinite(float(x)) for x in values):
             raise ValueError(f"{field}: impact centre, heading, velocity and yaw rate must be finite")
+        if math.isinf(mass) or math.isinf(inertia):
+            moving = any(
+                float(x) != 0.0 for x in [*jnp.ravel(jnp.asarray(vehicle.velocity)), vehicle.yaw_rate]
+            )
+            if not (math.isinf(mass) and math.isinf(inertia)) or moving:
+                raise ValueError(
+                    f"{field}: a fixed body (infinite mass) has infinite yaw inertia and stands still "
+                    "(zero velocity and yaw rate): use models.impact.fixed_body"
+                )
+    if all(math.isinf(float(v.mass)) for v in (vehicle1, vehicle2)):
+        raise ValueError(f"{prefix}: both bodies are fixed; two fixed bodies do not collide")
     try:
         validate_restitution(float(restitution))
     except ValueError as err:

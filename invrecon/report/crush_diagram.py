@@ -1,7 +1,8 @@
 """Crush profiles drawn to scale on the vehicle outlines, in plan view, front up.
 
 The measured depths C1..Cn stand at equally spaced stations across the damage width (C1 at the left
-end of the front or rear, at the front end of a side; seed 001, eqs. 2 to 5), inward from the
+end of the front or rear, at the front end of a side, unless the case's ``c1_end`` says the other
+end; seed 001, eqs. 2 to 5), inward from the
 undeformed face; the damage centroid (CRASH3's common-velocity point) carries the principal direction
 of force.
 """
@@ -22,6 +23,7 @@ from invrecon.models.crush import damage_centroid
 from invrecon.report.diagram import vehicle_corners
 from invrecon.report.svg import Tooltips
 from invrecon.report.units import UnitSystem
+from invrecon.validation import PROFILE_ENDS
 from invrecon.workflows.damage import face_geometry
 
 FORCE_ARROW = 0.35
@@ -37,6 +39,8 @@ def profile_points(spec: VehicleSpec, depths: list[float] | None = None) -> tupl
     crush = spec.crush
     depths = np.asarray(crush.depths if depths is None else depths, dtype=float)
     along = np.linspace(0.0, crush.width, len(depths))
+    if crush.first_end() != PROFILE_ENDS[crush.side][0]:
+        along = crush.width - along
     if crush.side == "front":
         return np.stack([spec.cg_to_front - depths, crush.offset - 0.5 * crush.width + along], -1)
     if crush.side == "rear":
@@ -101,7 +105,7 @@ def draw_crush(
         x, y = (
             float(v)
             for v in damage_centroid(
-                jnp.asarray(crush.depths), crush.width, crush.offset, distance, crush.side
+                jnp.asarray(crush.model_depths()), crush.width, crush.offset, distance, crush.side
             )
         )
         reach = FORCE_ARROW * spec.length

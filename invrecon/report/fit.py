@@ -22,6 +22,7 @@ from invrecon.inverse.problem import (
     Prediction,
     Problem,
     impact_at,
+    predict,
     residuals_from_prediction,
     separation_states,
     spin_out_inputs,
@@ -70,6 +71,13 @@ def solution_theta(problem: Problem, result: Result) -> np.ndarray:
 
 @partial(jax.jit, static_argnums=0)
 def _chain(structure, known, evidence, theta):
+    if not structure.trajectories:
+        # No rest evidence: the chain ends at separation, drawn as a path of one point.
+        prediction = predict(structure, known, theta)
+        s = prediction.separation
+        states = jnp.stack([s.x, s.y, s.heading, s.velocity_x, s.velocity_y, s.yaw_rate], axis=-1)
+        r = residuals_from_prediction(structure, evidence, theta, prediction)
+        return prediction, jnp.zeros(1), states[:, None, :], jnp.zeros(2), r
     p, impact = impact_at(structure, known, theta)
     separation = separation_states(known, impact)
     vehicles, wheels, scene = spin_out_inputs(known, p)
@@ -86,6 +94,7 @@ def _chain(structure, known, evidence, theta):
         history.rest.stopped,
         p["stiffness"],
         p["speed"],
+        p["restitution"],
     )
     r = residuals_from_prediction(structure, evidence, theta, prediction)
     return prediction, history.times[0], history.states, history.rest.time, r

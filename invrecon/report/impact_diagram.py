@@ -28,6 +28,12 @@ DELTA_V_ARROW_SCALE = 0.25
 COLOURS = ("tab:blue", "tab:orange")
 """The colours of the first and second vehicle in every diagram."""
 
+BARRIER_FACE = 4.0
+"""Length [m] of the face drawn for a rigid barrier ([[objects]]), centred on its reference point."""
+
+POLE_DIAMETER = 0.3
+"""Diameter [m] drawn for a pole whose case gives none (a wooden utility pole)."""
+
 
 def draw_impact(
     ax: Axes,
@@ -51,12 +57,19 @@ def draw_impact(
     centre = np.asarray(rotate(vehicles[0].heading, vehicles[0].impact_centre))
     cgs = [np.zeros(2), centre - np.asarray(rotate(vehicles[1].heading, vehicles[1].impact_centre))]
     impulse = np.asarray(result.impulse_global)
-    momenta = [float(v.mass) * np.asarray(v.velocity) for v in vehicles]
+    # A fixed body (infinite mass) stands still: its momentum is 0, not inf * 0.
+    momenta = [
+        np.zeros(2) if math.isinf(float(v.mass)) else float(v.mass) * np.asarray(v.velocity) for v in vehicles
+    ]
     largest = max([float(np.hypot(*impulse))] + ([float(np.hypot(*p)) for p in momenta] if momentum else []))
     arrow_scale = IMPULSE_ARROW / max(largest, 1e-9)  # m of arrow per N*s
     tip = tooltips.add if tooltips is not None else (lambda artist, text: artist)
     for i, (entry, vehicle) in enumerate(zip(spec.impact.vehicles, vehicles, strict=True)):
         colour = COLOURS[i]
+        item = spec.fixed_object(entry.id)
+        if item is not None:
+            _draw_fixed_object(ax, item, cgs[i], float(vehicle.heading), colour, units, tip)
+            continue
         corners = vehicle_corners(spec.vehicle(entry.id))
         outline = body_outline(corners, *cgs[i], vehicle.heading) / length
         (line,) = ax.plot(outline[:, 0], outline[:, 1], color=colour, label=entry.id)
@@ -118,6 +131,30 @@ def draw_impact(
     ax.set_ylabel(f"y ({units.label('length')}, SAE: down the page)")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize="small")
+
+
+def _draw_fixed_object(ax: Axes, item, reference: np.ndarray, heading: float, colour, units, tip) -> None:
+    """A fixed object at its reference point: a pole as a circle of its diameter, a rigid barrier as
+    its face (normal to ``heading``, the face's outward normal) hatched on the side away from it."""
+    length = units.unit("length").size
+    if item.kind == "pole":
+        diameter = item.diameter if item.diameter is not None else POLE_DIAMETER
+        circle = plt.Circle(tuple(reference / length), 0.5 * diameter / length, color=colour, alpha=0.6)
+        ax.add_patch(circle)
+        ax.plot(*(reference / length), alpha=0.0)  # patches do not autoscale
+        given = units.text("length", diameter) if item.diameter is not None else "not given"
+        tip(circle, f"{item.id}: fixed pole, diameter {given}")
+        ax.plot([], [], color=colour, marker="o", linestyle="", label=f"{item.id} (fixed pole)")
+        return
+    normal = np.array([math.cos(heading), math.sin(heading)])
+    along = np.array([-normal[1], normal[0]])
+    ends = np.stack([reference - 0.5 * BARRIER_FACE * along, reference + 0.5 * BARRIER_FACE * along])
+    (face,) = ax.plot(*(ends / length).T, color=colour, lw=3, label=f"{item.id} (fixed barrier)")
+    tip(face, f"{item.id}: fixed rigid barrier, face normal {units.text('angle', heading)}")
+    for step in np.linspace(-0.5, 0.5, 9) * BARRIER_FACE:
+        start = reference + step * along
+        hatch = np.stack([start, start - 0.25 * (normal + along)]) / length
+        ax.plot(*hatch.T, color=colour, lw=0.8)
 
 
 def plot_impact(

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 import jax
+import jax.numpy as jnp
 import matplotlib
 
 matplotlib.use("Agg")
@@ -37,7 +38,15 @@ from invrecon.case import Case, VehicleSpec
 from invrecon.case.crush import CrushEvidence
 from invrecon.case.solve import UNKNOWN_KINDS
 from invrecon.data.priors import crush_stiffness_prior
-from invrecon.inverse.problem import LARGE_RESIDUAL, Problem, Unknown, impact_vehicles, parameters
+from invrecon.inverse.problem import (
+    LARGE_RESIDUAL,
+    RESIDUAL_KINDS,
+    Problem,
+    Unknown,
+    impact_vehicles,
+    parameters,
+    residual_parts,
+)
 from invrecon.inverse.result import Estimate, Result, active_residuals
 from invrecon.models.impact import ImpactVehicle
 from invrecon.report.crush_diagram import draw_crush
@@ -184,22 +193,23 @@ def _vehicle_rows(problem: Problem, units: UnitSystem, spec: VehicleSpec) -> lis
         ("cg_to_rear_axle", "CG to rear axle"),
         ("cg_height", "CG height"),
     ):
+        if getattr(spec, field) is not None:
+            rows.append(
+                Row(label, (_cell(units, "length", getattr(spec, field)),), f"case file ({path}.{field})")
+            )
+    if spec.track is not None or spec.front_track is not None:
+        one_track = spec.track is not None
+        front, rear = (spec.track, spec.track) if one_track else (spec.front_track, spec.rear_track)
+        track_source = (
+            f"case file ({path}.track)" if one_track else f"case file ({path}.front_track, rear_track)"
+        )
         rows.append(
-            Row(label, (_cell(units, "length", getattr(spec, field)),), f"case file ({path}.{field})")
+            Row(
+                "track, front / rear",
+                (Cell(f"{units.text('length', front)} / {units.text('length', rear)}"),),
+                track_source,
+            )
         )
-    front, rear = spec.tracks
-    track_source = (
-        f"case file ({path}.track)"
-        if spec.track is not None
-        else f"case file ({path}.front_track, rear_track)"
-    )
-    rows.append(
-        Row(
-            "track, front / rear",
-            (Cell(f"{units.text('length', front)} / {units.text('length', rear)}"),),
-            track_source,
-        )
-    )
     rows.append(
         Row(
             "roll-couple distribution (front)",
@@ -207,27 +217,28 @@ def _vehicle_rows(problem: Problem, units: UnitSystem, spec: VehicleSpec) -> lis
             _source(spec, "roll_couple_distribution", f"{path}.roll_couple_distribution"),
         )
     )
-    rows.append(
-        Row(
-            "tire cornering stiffness",
-            (_cell(units, "cornering_stiffness", spec.tires.cornering_stiffness),),
-            f"case file ({path}.tires.cornering_stiffness)",
+    if spec.tires is not None:
+        rows.append(
+            Row(
+                "tire cornering stiffness",
+                (_cell(units, "cornering_stiffness", spec.tires.cornering_stiffness),),
+                f"case file ({path}.tires.cornering_stiffness)",
+            )
         )
-    )
-    rows.append(
-        Row(
-            "tire longitudinal stiffness",
-            (_cell(units, "force", spec.tires.longitudinal_stiffness),),
-            f"case file ({path}.tires.longitudinal_stiffness)",
+        rows.append(
+            Row(
+                "tire longitudinal stiffness",
+                (_cell(units, "force", spec.tires.longitudinal_stiffness),),
+                f"case file ({path}.tires.longitudinal_stiffness)",
+            )
         )
-    )
-    rows.append(
-        Row(
-            "tire friction multiplier",
-            (_cell(units, "dimensionless", spec.tires.friction_multiplier, 2),),
-            _source(spec.tires, "friction_multiplier", f"{path}.tires.friction_multiplier"),
+        rows.append(
+            Row(
+                "tire friction multiplier",
+                (_cell(units, "dimensionless", spec.tires.friction_multiplier, 2),),
+                _source(spec.tires, "friction_multiplier", f"{path}.tires.friction_multiplier"),
+            )
         )
-    )
     for name in _WHEELS:
         wheel = getattr(spec.wheels, name)
         text = wheel.condition
@@ -605,39 +616,23 @@ def _crash3_rows(problem: Problem, result: Result, units: UnitSystem) -> list[Ro
 def _fit_rows(problem: Problem, fit: SolutionFit, units: UnitSystem) -> list[Row]:
     """Each residual in its own unit: predicted, measured, difference, sd, weighted."""
     e = problem.evidence
-    p = fit.prediction
     rows = []
     names = problem.residual_names()
     active = active_residuals(problem)
-    count = 3 * len(problem.vehicle_ids)
+    parts = [np.asarray(a) for a in residual_parts(e, jnp.asarray(fit.theta), fit.prediction)]
+    count = len(RESIDUAL_KINDS)
     for k, (name, used) in enumerate(zip(names, active, strict=True)):
         if not used:
             continue
         weighted = float(fit.residuals[k])
         if k < count:
-            i, c = divmod(k, 3)
-            kind = "angle" if c == 2 else "length"
-            predicted, measured, sd = float(p.rest[i][c]), float(e.rest[i][c]), float(e.rest_sd[i][c])
-            difference = (
-                predicted - measured if c < 2 else math.remainder(predicted - measured, 2.0 * math.pi)
-            )
-        elif k == count:
-            kind = "energy"
-            predicted = float(p.impact.energy_loss_normal)
-            measured = float(np.sum(np.asarray(p.stiffness) * np.asarray(e.crush_energy)))
-            sd, difference = float(e.crush_sd), predicted - measured
-        elif k < count + 1 + 2 * len(problem.vehicle_ids):
-            i = (k - count - 1) % 2
-            kind = "speed"
-            if k < count + 3:
-                predicted, measured, sd = float(p.speed[i]), float(e.edr_speed[i]), float(e.edr_speed_sd[i])
-            else:
-                longitudinal = float(e.edr_longitudinal[i]) > 0
-                predicted = float(p.impact.delta_v_components[i][0] if longitudinal else p.impact.delta_v[i])
-                measured, sd = float(e.edr_delta_v[i]), float(e.edr_delta_v_sd[i])
+            kind = RESIDUAL_KINDS[k]
+            predicted, measured, sd = (float(part[k]) for part in parts[:3])
             difference = predicted - measured
+            if parts[4][k]:
+                difference = math.remainder(difference, 2.0 * math.pi)
         else:
-            j = k - count - 5
+            j = k - count
             unknown = problem.unknowns[j]
             kind = UNKNOWN_UNIT_KINDS.get(unknown.kind, "dimensionless")
             predicted, measured = float(fit.theta[j]), unknown.centre
@@ -667,7 +662,14 @@ def _residual_note(name: str) -> str:
     if name.endswith(".heading"):
         return "weighted as 2 sin(d/2) / sd: whole turns are not counted"
     if name == "crush_energy":
-        return "the impact's normal (crush) energy loss against the profiles' CRASH3 energy"
+        return (
+            "the impact's normal work to maximum crush, loss / (1 - e^2), against the profiles' "
+            "CRASH3 energy before the energy correction"
+        )
+    if name.startswith("separation."):
+        return "measured motion just after the impact"
+    if name == "impact.closing":
+        return "zero where the impact centres close; positive speeds at which the cars could not collide"
     if name.startswith("prior."):
         return "the unknown against its prior centre"
     if name.startswith("edr."):

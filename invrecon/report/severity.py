@@ -14,7 +14,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from scipy.integrate import cumulative_trapezoid
 
-from invrecon.units import MILLIMETRE, STANDARD_GRAVITY
+from invrecon.report.units import UnitSystem
+from invrecon.units import STANDARD_GRAVITY
 from invrecon.workflows.severity import OccupantSeverity
 
 MILLISECOND = 1e-3
@@ -49,13 +50,16 @@ def _relative_motion(acceleration: np.ndarray, time_step: float, until: float):
     return time, displacement
 
 
-def plot_pulses(panels: Sequence[PulsePanel], path: str | Path) -> None:
-    """The pulse (top) and the occupant's motion relative to the vehicle (bottom), one column a record.
+def plot_pulses(panels: Sequence[PulsePanel], path: str | Path, units: UnitSystem) -> None:
+    """The pulse (top, in g) and the occupant's motion relative to the vehicle (bottom, in the
+    ``deflection`` unit of ``units``), one column a record.
 
     The motion is the free occupant's displacement in each direction, ``-double integral of a``,
     drawn until it reaches the flail distance (dashed) at the occupant impact (marked with its
-    velocity), continued after the record at its last relative velocity.
+    velocity in the ``occupant_velocity`` unit), continued after the record at its last relative
+    velocity.
     """
+    travel = units.unit("deflection")
     count = len(panels)
     fig, axes = plt.subplots(2, count, figsize=(6 * count, 7), squeeze=False)
     for column, panel in enumerate(panels):
@@ -80,18 +84,18 @@ def plot_pulses(panels: Sequence[PulsePanel], path: str | Path) -> None:
             shown = motion_time <= impact + 0.5 * panel.time_step
             bottom.plot(
                 (panel.start_time + motion_time[shown]) / MILLISECOND,
-                displacement[shown] / MILLIMETRE,
+                displacement[shown] / travel.size,
                 color=colour,
                 label=f"occupant {label}",
             )
-            flail = severity.flail_distance[k] / MILLIMETRE
+            flail = severity.flail_distance[k] / travel.size
             bottom.axhline(flail, color=colour, ls="--", lw=0.8)
             bottom.axhline(-flail, color=colour, ls="--", lw=0.8)
             if math.isfinite(impact):
                 side = math.copysign(flail, displacement[shown][-1])
                 bottom.plot((panel.start_time + impact) / MILLISECOND, side, "o", color=colour)
                 bottom.annotate(
-                    f"{severity.impact_velocity[k]:.2f} m/s",
+                    units.text("occupant_velocity", severity.impact_velocity[k]),
                     ((panel.start_time + impact) / MILLISECOND, side),
                     textcoords="offset points",
                     xytext=(4, 4),
@@ -100,7 +104,7 @@ def plot_pulses(panels: Sequence[PulsePanel], path: str | Path) -> None:
                 )
         bottom.axhline(0.0, color="0.6", lw=0.8)
         bottom.set_xlabel("time [ms]")
-        bottom.set_ylabel("occupant relative to vehicle [mm]")
+        bottom.set_ylabel(f"occupant relative to vehicle [{travel.label}]")
         bottom.legend(fontsize=8)
         bottom.grid(alpha=0.3)
     fig.tight_layout()

@@ -1,4 +1,5 @@
-"""Main-effects and interaction plots of a design of experiments (matplotlib, Agg)."""
+"""Main-effects and interaction plots of a design of experiments, the histograms of a Monte Carlo
+sweep (matplotlib, Agg)."""
 
 from __future__ import annotations
 
@@ -16,13 +17,16 @@ def plot_effects(
     analyses: Mapping[str, ResponseAnalysis],
     path: str | Path,
     gradient_effects: Mapping[str, Mapping[str, float]] | None = None,
+    display: Mapping[str, tuple[str, float]] | None = None,
 ) -> Path:
     """Write the main-effects plot and the largest interaction of each response to ``path``.
 
     Left, each factor's mean response at its low and high level (a solid segment, red where p < 0.05),
     with the gradient sensitivity drawn as a dashed segment of the same slope through the grand mean;
     right, the interaction plot of the response's largest two-factor interaction chain (the mean at
-    the four level pairs of its first member's factors).
+    the four level pairs of its first member's factors). ``display`` gives a response's axis label and
+    the size of its display unit in the response's own unit (``{"rest_x_m": ("rest x [ft]", 0.3048)}``);
+    without it a response is drawn in its own unit under its name.
     """
     import matplotlib
 
@@ -35,8 +39,10 @@ def plot_effects(
         len(names), 2, figsize=(13, 3.4 * len(names)), gridspec_kw={"width_ratios": [3.2, 1]}, squeeze=False
     )
     for row, name in enumerate(names):
-        y = np.asarray(trials[name])
+        label, size = (display or {}).get(name, (name, 1.0))
+        y = np.asarray(trials[name]) / size
         analysis = analyses[name]
+        mean = analysis.mean / size
         ax = axes[row, 0]
         for i, factor in enumerate(design.factors):
             column = design.matrix[:, i]
@@ -44,12 +50,12 @@ def plot_effects(
             colour = "tab:red" if factor in analysis.significant else "tab:blue"
             ax.plot([i - 0.3, i + 0.3], [low, high], "o-", color=colour)
             if gradient_effects:
-                half = gradient_effects[name][factor] / 2.0
-                ax.plot([i - 0.3, i + 0.3], [analysis.mean - half, analysis.mean + half], "--", color="0.4")
-        ax.axhline(analysis.mean, color="0.7", lw=0.8)
+                half = gradient_effects[name][factor] / size / 2.0
+                ax.plot([i - 0.3, i + 0.3], [mean - half, mean + half], "--", color="0.4")
+        ax.axhline(mean, color="0.7", lw=0.8)
         ax.set_xticks(range(k), design.factors, rotation=30, ha="right")
-        ax.set_ylabel(name)
-        ax.set_title(f"{name}: main effects (low, high; red p < 0.05; dashed: gradient)", fontsize=10)
+        ax.set_ylabel(label)
+        ax.set_title(f"{label}: main effects (low, high; red p < 0.05; dashed: gradient)", fontsize=10)
         ax = axes[row, 1]
         if analysis.interactions:
             chain = max(analysis.interactions, key=lambda c: abs(analysis.interactions[c]))
@@ -73,29 +79,37 @@ def plot_effects(
     return path
 
 
-def plot_sweep(outputs: Mapping[str, np.ndarray], path: str | Path, bins: int = 40) -> Path:
+def plot_sweep(
+    outputs: Mapping[str, np.ndarray],
+    path: str | Path,
+    bins: int = 40,
+    display: Mapping[str, tuple[str, float]] | None = None,
+) -> Path:
     """Write the histogram of each output of a Monte Carlo sweep, with its 95 % range, and the
     scatter of the rest positions (``rest_x_m``, ``rest_y_m``, SAE axes: x up the page, y to the right)
-    to ``path``."""
+    to ``path``. ``display`` gives an output's axis label and display unit, as for
+    :func:`plot_effects`."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     names = list(outputs)
+    shown = {name: (display or {}).get(name, (name, 1.0)) for name in names}
+    values_of = {name: np.asarray(outputs[name]) / shown[name][1] for name in names}
     figure, axes = plt.subplots(1, len(names) + 1, figsize=(4.2 * (len(names) + 1), 3.8))
     for ax, name in zip(axes, names, strict=False):
-        values = np.asarray(outputs[name])
+        values = values_of[name]
         ax.hist(values, bins=bins, color="tab:blue", alpha=0.8)
         for q in np.quantile(values, [0.025, 0.975]):
             ax.axvline(q, color="tab:red", ls="--", lw=1)
-        ax.set_xlabel(name)
-        ax.set_title(f"{name}: mean {values.mean():.3g}, sd {values.std(ddof=1):.3g}", fontsize=9)
+        ax.set_xlabel(shown[name][0])
+        ax.set_title(f"{shown[name][0]}: mean {values.mean():.3g}, sd {values.std(ddof=1):.3g}", fontsize=9)
     ax = axes[-1]
     if "rest_x_m" in outputs and "rest_y_m" in outputs:
-        ax.scatter(outputs["rest_y_m"], outputs["rest_x_m"], s=2, alpha=0.3)
-        ax.set_xlabel("rest y [m] (right)")
-        ax.set_ylabel("rest x [m] (forward)")
+        ax.scatter(values_of["rest_y_m"], values_of["rest_x_m"], s=2, alpha=0.3)
+        ax.set_xlabel(f"{shown['rest_y_m'][0]} (right)")
+        ax.set_ylabel(f"{shown['rest_x_m'][0]} (forward)")
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_title("rest positions of the CG", fontsize=9)
     else:

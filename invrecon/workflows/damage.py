@@ -1,4 +1,5 @@
-"""CRASH3 damage analysis of a case: crush energy, EES, moment arm and damage-only delta-V per vehicle."""
+"""CRASH3 damage analysis of a case: crush energy, EES, moment arm, damage-only delta-V and yaw-rate
+change per vehicle."""
 
 from __future__ import annotations
 
@@ -11,21 +12,39 @@ import jax.numpy as jnp
 from invrecon.case.crush import CrushEvidence
 from invrecon.config import enable_float64
 from invrecon.models import crush
+from invrecon.validation import FACE_NAMES, correction_angle_limit
 
 
 @dataclass(frozen=True)
 class CrushResult:
-    """Damage analysis of one vehicle (SI), with what the evidence cannot support in ``warnings``."""
+    """Damage analysis of one vehicle (SI), with what the evidence cannot support in ``warnings``
+    and what the method did to it (a capped correction angle) in ``notes``.
+
+    ``energy`` includes the energy correction factor, ``energy_uncorrected`` is eq. 5 alone;
+    ``correction_angle`` is the PDOF less the face normal, ``correction_angle_used`` the angle the
+    factor took (capped at its limit). ``moment_arm`` is |``moment_arm_signed``|, the arm through
+    ``moment_arm_basis`` ("centroid" or "impact_centre"), positive when the force yaws the vehicle
+    clockwise. With a delta-V: ``delta_v_components`` (longitudinal, lateral, vehicle axes) and
+    ``delta_yaw_rate`` (clockwise positive).
+    """
 
     vehicle_id: str
     energy: float
+    energy_uncorrected: float
     ees: float
     correction_factor: float
+    correction_angle: float
+    correction_angle_used: float
     pdof: float
     moment_arm: float
+    moment_arm_signed: float
+    moment_arm_basis: str
     gamma: float
     delta_v: float | None = None
+    delta_v_components: tuple[float, float] | None = None
+    delta_yaw_rate: float | None = None
     warnings: tuple[str, ...] = ()
+    notes: tuple[str, ...] = ()
 
 
 def face_geometry(vehicle: Any, side: str) -> tuple[float, float]:
@@ -37,16 +56,28 @@ def face_geometry(vehicle: Any, side: str) -> tuple[float, float]:
     return 0.5 * vehicle.width, vehicle.length
 
 
-def analyse_vehicle(vehicle: Any, field: str) -> CrushResult:
+def impact_centres(impact: Any) -> dict[str, tuple[float, float]]:
+    """The impact centre [m] (forward, right of the CG) of each vehicle of an ``[impact]`` section."""
+    if impact is None:
+        return {}
+    return {entry.id: tuple(entry.impact_centre) for entry in impact.vehicles}
+
+
+def analyse_vehicle(
+    vehicle: Any, field: str, impact_centre: tuple[float, float] | None = None
+) -> CrushResult:
     """Energy, EES, correction and effective-mass factor of one vehicle with crush evidence.
 
     ``vehicle`` is a case vehicle (``mass_kg``, ``yaw_inertia``, ``length``, ``width``,
-    ``cg_to_front``, ``crush``); ``field`` its dotted name for messages (``vehicles[1]``).
+    ``cg_to_front``, ``crush``); ``field`` its dotted name for messages (``vehicles[1]``);
+    ``impact_centre`` [m] (forward, right of the CG) the point of ``[impact]`` that
+    ``crush.moment_arm = "impact_centre"`` takes the moment arm through.
 
     Raises
     ------
     ValueError
-        When the damage does not fit on the face of the vehicle.
+        When the damage does not fit on the face of the vehicle, or when the moment arm is to pass
+        through the impact centre and none is given.
     """
     enable_float64()
     evidence: CrushEvidence = vehicle.crush
@@ -59,17 +90,26 @@ def analyse_vehicle(vehicle: Any, field: str) -> CrushResult:
             f"reaches {reach:.4g} m from the middle of the {evidence.side}, beyond its half "
             f"length {0.5 * face_length:.4g} m"
         )
+    if evidence.moment_arm == "impact_centre" and impact_centre is None:
+        raise ValueError(
+            f"{field}.crush.moment_arm = 'impact_centre': the case gives no impact centre for vehicle "
+            f"{vehicle.id!r}; add [impact] with an [[impact.vehicles]] entry id = {vehicle.id!r} and its "
+            "impact_centre, or use moment_arm = 'centroid' (the damage centroid, CRASH3)"
+        )
     A, B, G = evidence.coefficients()
-    depths = jnp.asarray(evidence.depths)
+    depths = jnp.asarray(evidence.model_depths())
     pdof = evidence.principal_direction()
-    factor = crush.energy_correction_factor(
-        crush.crush_direction_angle(pdof, evidence.side),
-        evidence.energy_correction,
-        evidence.friction,
-    )
-    energy = factor * crush.crush_energy(depths, evidence.width, A, B, G)
-    x, y = crush.damage_centroid(depths, evidence.width, evidence.offset, distance, evidence.side)
-    arm = crush.principal_force_moment_arm(pdof, x, y)
+    angle = float(crush.crush_direction_angle(pdof, evidence.side))
+    limit = correction_angle_limit(evidence.energy_correction)
+    used = max(-limit, min(limit, angle))
+    factor = crush.energy_correction_factor(angle, evidence.energy_correction, evidence.friction)
+    plain = crush.crush_energy(depths, evidence.width, A, B, G)
+    energy = factor * plain
+    if evidence.moment_arm == "impact_centre":
+        x, y = impact_centre
+    else:
+        x, y = crush.damage_centroid(depths, evidence.width, evidence.offset, distance, evidence.side)
+    arm = float(crush.signed_moment_arm(pdof, x, y))
     gamma = crush.effective_mass_factor(math.sqrt(vehicle.yaw_inertia / vehicle.mass_kg), arm)
     warnings = ()
     if not any(evidence.depths):
@@ -78,40 +118,66 @@ def analyse_vehicle(vehicle: Any, field: str) -> CrushResult:
             f"({float(energy):.0f} J) and the EES come from the G term alone (the energy absorbed "
             "without permanent crush), not from the damage",
         )
+    notes = ()
+    if abs(angle) > limit + 1e-12:
+        notes = (
+            f"{field}.crush: the principal force is {math.degrees(angle):.1f} deg from the normal of "
+            f"the {FACE_NAMES[evidence.side]}; the {evidence.energy_correction} energy correction "
+            f"factor took {math.degrees(used):.0f} deg, its cap (factor {float(factor):.3f}), while the "
+            "moment arm and the delta-V direction use the full PDOF",
+        )
     return CrushResult(
         vehicle_id=vehicle.id,
         energy=float(energy),
         ees=float(crush.energy_equivalent_speed(energy, vehicle.mass_kg)),
         correction_factor=float(factor),
         pdof=float(math.remainder(pdof, 2 * math.pi)),
-        moment_arm=float(arm),
+        moment_arm=abs(arm),
         gamma=float(gamma),
         warnings=warnings,
+        energy_uncorrected=float(plain),
+        correction_angle=angle,
+        correction_angle_used=used,
+        moment_arm_signed=arm,
+        moment_arm_basis=evidence.moment_arm,
+        notes=notes,
     )
 
 
-def analyse_case(vehicles: list[Any], restitution: float = 0.0) -> list[CrushResult]:
+def analyse_case(vehicles: list[Any], restitution: float = 0.0, impact: Any = None) -> list[CrushResult]:
     """Damage analysis of the vehicles with crush evidence.
 
     Two vehicles: the approach-period delta-V of each from the total energy and the effective
     masses (seed 001, eqs. 35, 36), times (1 + e) with restitution. One vehicle: a fixed rigid
-    barrier (eq. 35 with M2 -> infinity). More than two: energies only.
+    barrier (eq. 35 with M2 -> infinity). More than two: energies only. With a delta-V, its
+    components along the principal force and the change of yaw rate M dV h / I. ``impact`` is the
+    case's ``[impact]`` section, whose impact centres ``crush.moment_arm = "impact_centre"`` uses.
     """
+    centres = impact_centres(impact)
     indexed = [(i, v) for i, v in enumerate(vehicles) if getattr(v, "crush", None) is not None]
-    results = [analyse_vehicle(v, f"vehicles[{i}]") for i, v in indexed]
+    results = [analyse_vehicle(v, f"vehicles[{i}]", centres.get(v.id)) for i, v in indexed]
     if len(results) == 2:
         (_, v1), (_, v2) = indexed
         r1, r2 = results
         dv1, dv2 = crush.damage_delta_v_with_restitution(
             r1.energy + r2.energy, v1.mass_kg, v2.mass_kg, restitution, r1.gamma, r2.gamma
         )
-        results = [_with(r1, float(dv1)), _with(r2, float(dv2))]
+        results = [_with(r1, v1, float(dv1)), _with(r2, v2, float(dv2))]
     elif len(results) == 1:
         (_, v1), r1 = indexed[0], results[0]
         dv = crush.barrier_delta_v(r1.energy, v1.mass_kg, r1.gamma, restitution)
-        results = [_with(r1, float(dv))]
+        results = [_with(r1, v1, float(dv))]
     return results
 
 
-def _with(result: CrushResult, delta_v: float) -> CrushResult:
-    return CrushResult(**{**result.__dict__, "delta_v": delta_v})
+def _with(result: CrushResult, vehicle: Any, delta_v: float) -> CrushResult:
+    longitudinal, lateral = crush.delta_v_components(delta_v, result.pdof)
+    yaw = crush.yaw_rate_change(vehicle.mass_kg, vehicle.yaw_inertia, delta_v, result.moment_arm_signed)
+    return CrushResult(
+        **{
+            **result.__dict__,
+            "delta_v": delta_v,
+            "delta_v_components": (float(longitudinal), float(lateral)),
+            "delta_yaw_rate": float(yaw),
+        }
+    )

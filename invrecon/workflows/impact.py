@@ -6,32 +6,34 @@ import jax.numpy as jnp
 
 from invrecon.case import Case
 from invrecon.config import enable_float64
-from invrecon.models.impact import ImpactVehicle, validate_planar_impact
+from invrecon.models.impact import ImpactVehicle, fixed_body, validate_planar_impact
 
 
 def planar_impact_inputs(case: Case) -> tuple[ImpactVehicle, ImpactVehicle, dict[str, float]]:
     """The two :class:`ImpactVehicle` inputs and the collision keywords of a case's impact section.
 
+    An entry that names a fixed object (``[[objects]]``) becomes :func:`invrecon.models.impact.fixed_body`
+    (infinite mass and yaw inertia, at rest) at the entry's heading and impact centre.
+
     Raises
     ------
     ValueError
-        When the case has no impact section, names an unknown vehicle id, or fails
+        When the case has no impact section, or fails
         :func:`invrecon.models.impact.validate_planar_impact` (impact centre more than 1 m outside a
         vehicle's outline, vehicles separating at the impact centre); the message names the field.
+        (The case itself refuses an entry whose id is neither a vehicle's nor an object's.)
     """
     enable_float64()
     section = case.impact
     if section is None:
         raise ValueError("impact: the case has no [impact] section")
-    known = [v.id for v in case.vehicles]
     vehicles = []
     outlines = []
-    for index, entry in enumerate(section.vehicles):
-        if entry.id not in known:
-            raise ValueError(
-                f"impact.vehicles[{index}].id = {entry.id!r}: no vehicle has this id; the case has "
-                + ", ".join(known)
-            )
+    for entry in section.vehicles:
+        if case.fixed_object(entry.id) is not None:
+            vehicles.append(fixed_body(jnp.array(entry.impact_centre), entry.heading))
+            outlines.append(None)
+            continue
         spec = case.vehicle(entry.id)
         vehicles.append(
             ImpactVehicle(

@@ -24,8 +24,12 @@ from invrecon.vehicle import Aerodynamics, Tire, Vehicle, WheelConditions, build
 
 
 def vehicle_model(spec: VehicleSpec) -> Vehicle:
-    """The case vehicle as a :class:`invrecon.vehicle.Vehicle` pytree (SI)."""
+    """The case vehicle as a :class:`invrecon.vehicle.Vehicle` pytree (SI).
+
+    Raises ValueError naming the spin-out fields the case does not give.
+    """
     enable_float64()
+    spec.require_chassis("the spin-out model")
     front, rear = spec.tracks
     return build_vehicle(
         mass=spec.mass_kg,

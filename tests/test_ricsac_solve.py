@@ -1,0 +1,89 @@
+"""The full reconstruction of RICSAC tests 1 to 6 (docs/validation.md), pinned so that a regression shows.
+
+``benchmarks/ricsac_solve.py`` solves the six cases (their ``[impact]`` and ``[solve]`` sections are
+written by ``benchmarks/make_ricsac_cases.py`` from the published data; no constant is fitted to the
+measured speeds or delta-V) and prints the tables of docs/validation.md; this test runs the same study
+and checks its figures against those printed there, and the claims the text makes about them.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+PINNED_SPEEDS = {
+    (1, "v1"): 9.34,
+    (1, "v2"): 8.71,
+    (2, "v1"): 23.93,
+    (2, "v2"): 26.61,
+    (3, "v1"): 8.95,
+    (3, "v2"): 1.30,
+    (4, "v1"): 15.91,
+    (4, "v2"): 0.00,
+    (5, "v1"): 17.05,
+    (5, "v2"): 0.00,
+    (6, "v1"): 9.67,
+    (6, "v2"): 8.28,
+}
+"""[m/s] invrecon's impact speeds as docs/validation.md prints them."""
+
+PINNED_DELTA_V = {
+    (1, "v1"): 5.22,
+    (1, "v2"): 7.83,
+    (3, "v1"): 3.23,
+    (3, "v2"): 5.12,
+    (4, "v1"): 6.51,
+    (4, "v2"): 10.16,
+    (5, "v1"): 6.34,
+    (5, "v2"): 11.54,
+    (6, "v1"): 4.50,
+    (6, "v2"): 7.38,
+}
+"""[m/s] invrecon's delta-V as docs/validation.md prints them (test 2 has no measurement)."""
+
+
+@pytest.fixture(scope="module")
+def figures():
+    spec = importlib.util.spec_from_file_location("ricsac_solve", ROOT / "benchmarks" / "ricsac_solve.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.study()
+
+
+def _rows(figures) -> dict:
+    return {(r["test"], r["vehicle"]): r for r in figures["rows"]}
+
+
+def test_every_solve_converges(figures):
+    assert all(r["converged"] for r in figures["rows"])
+
+
+def test_the_speeds_and_delta_v_are_those_printed(figures):
+    rows = _rows(figures)
+    for key, value in PINNED_SPEEDS.items():
+        assert rows[key]["speed"].value == pytest.approx(value, abs=0.06), key
+    for key, value in PINNED_DELTA_V.items():
+        assert rows[key]["delta_v"].value == pytest.approx(value, abs=0.06), key
+
+
+def test_the_summary_figures(figures):
+    assert figures["speed_median"] == pytest.approx(6.1, abs=0.3)
+    assert figures["speed_worst"] == pytest.approx(90.0, abs=1.0)  # test 2: no separation velocities
+    assert figures["delta_v_median"] == pytest.approx(11.6, abs=0.5)
+    assert figures["delta_v_worst"] == pytest.approx(25.5, abs=0.5)
+    assert (figures["covered"], figures["vehicles"]) == (10, 12)
+
+
+def test_the_intervals_miss_only_test_2(figures):
+    missed = {key for key, r in _rows(figures).items() if not r["covers"]}
+    assert missed == {(2, "v1"), (2, "v2")}
+
+
+def test_the_standing_cars_are_found_standing_or_nearly(figures):
+    for test, speed in figures["standing"]:
+        assert speed.lo <= 0.0 <= speed.hi, test
+        assert speed.value < (1.5 if test == 3 else 0.1), test
