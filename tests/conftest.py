@@ -14,6 +14,24 @@ ROOT = Path(__file__).resolve().parents[1]
 CASES = ROOT / "cases"
 ACCORD = CASES / "sae_2020_0639_accord_nominal.toml"
 
+SPIN_OUT_KEYS = (
+    "rest",
+    "wheels",
+    "tires",
+    "cg_to_front_axle",
+    "cg_to_rear_axle",
+    "front_track",
+    "rear_track",
+    "cg_height",
+)
+"""The keys of a case's ``[[vehicles]]`` table that only a spin-out uses (with the rest evidence)."""
+
+
+def without_spin_out(vehicle: dict) -> None:
+    """Remove a case dictionary's vehicle table's spin-out keys (:data:`SPIN_OUT_KEYS`) in place."""
+    for key in SPIN_OUT_KEYS:
+        vehicle.pop(key, None)
+
 
 @pytest.fixture(scope="session")
 def accord_case():

@@ -26,18 +26,11 @@ from invrecon.inverse import build_problem, solve_problem
 from invrecon.inverse.problem import approach_energy, predict, residuals
 from invrecon.units import FOOT
 
+from .conftest import without_spin_out
+
 CASE = Path(__file__).resolve().parents[1] / "cases" / "intersection_honda_crownvic.toml"
 RESTITUTION = 0.3
 SHARES = (0.45, 0.55)
-SPIN_OUT_KEYS = (
-    "rest",
-    "wheels",
-    "tires",
-    "cg_to_front_axle",
-    "cg_to_rear_axle",
-    "front_track",
-    "rear_track",
-)
 
 
 def _case_data() -> dict:
@@ -48,8 +41,7 @@ def _case_data() -> dict:
     data["solve"]["priors"] = {}
     data["solve"]["truth"] = {k: data["solve"]["truth"][k] for k in data["solve"]["unknowns"]}
     for vehicle in data["vehicles"]:
-        for key in (*SPIN_OUT_KEYS, "cg_height"):
-            vehicle.pop(key, None)
+        without_spin_out(vehicle)
     return data
 
 

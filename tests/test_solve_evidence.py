@@ -19,17 +19,9 @@ from invrecon.inverse.problem import predict, residuals
 from invrecon.inverse.result import Z95, Estimate, skid_start_speed
 from invrecon.units import FOOT, MPH, STANDARD_GRAVITY
 
+from .conftest import without_spin_out
+
 CASE = Path(__file__).resolve().parents[1] / "cases" / "intersection_honda_crownvic.toml"
-SPIN_OUT_KEYS = (
-    "rest",
-    "wheels",
-    "tires",
-    "cg_to_front_axle",
-    "cg_to_rear_axle",
-    "front_track",
-    "rear_track",
-    "cg_height",
-)
 TRUE_SPEED = 73.363 * FOOT
 
 
@@ -47,8 +39,7 @@ def truth(data):
 def _without_spin_out(data: dict) -> dict:
     d = copy.deepcopy(data)
     for vehicle in d["vehicles"]:
-        for key in SPIN_OUT_KEYS:
-            vehicle.pop(key, None)
+        without_spin_out(vehicle)
     d["solve"]["unknowns"] = ["speed.accord", "speed.crown_victoria", "restitution", "impulse_ratio_fraction"]
     d["solve"]["truth"].pop("friction")
     return d
