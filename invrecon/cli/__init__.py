@@ -18,6 +18,7 @@ from invrecon.cli.crush import crush
 from invrecon.cli.doe import doe
 from invrecon.cli.fit_crush import fit_crush
 from invrecon.cli.impact import impact
+from invrecon.cli.posterior import posterior
 from invrecon.cli.report import report
 from invrecon.cli.roadside import roadside_app
 from invrecon.cli.score import score
@@ -48,6 +49,7 @@ app.command("synth")(synth)
 app.command("score")(score)
 app.command("doe")(doe)
 app.command("sweep")(sweep)
+app.command("posterior")(posterior)
 app.command("severity")(severity)
 app.add_typer(roadside_app, name="roadside")
 

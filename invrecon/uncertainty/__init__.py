@@ -1,4 +1,5 @@
-"""Uncertainty and sensitivity: two-level designs of experiments (seed 002) and Monte Carlo sweeps.
+"""Uncertainty and sensitivity: two-level designs of experiments (seed 002), Monte Carlo sweeps and
+the Bayesian posterior.
 
 - :mod:`invrecon.uncertainty.doe`: designs (full, fractional, from a CSV), their alias structure,
   effects in coded units and the ANOVA;
@@ -7,10 +8,13 @@
   the gradient sensitivities at the case;
 - :mod:`invrecon.uncertainty.monte_carlo`: correlated normal and log-normal draws, propagated in
   chunks, and their summaries; the Monte Carlo of a spin-out;
-- :mod:`invrecon.uncertainty.plots`: main-effects, interaction and sweep plots.
+- :mod:`invrecon.uncertainty.posterior`: the Bayesian posterior of a case's unknowns, by importance
+  sampling from the Laplace approximation (PSIS) or NUTS, with their diagnostics (docs/posterior.md);
+- :mod:`invrecon.uncertainty.plots`: main-effects, interaction, sweep and posterior plots.
 
 The design, factor and Monte Carlo modules import no JAX at import time;
-:mod:`invrecon.uncertainty.spin_out` does.
+:mod:`invrecon.uncertainty.spin_out` and :mod:`invrecon.uncertainty.posterior` do (import them
+directly).
 """
 
 from invrecon.uncertainty.doe import (

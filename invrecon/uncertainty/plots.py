@@ -1,5 +1,5 @@
 """Main-effects and interaction plots of a design of experiments, the histograms of a Monte Carlo
-sweep (matplotlib, Agg)."""
+sweep and of a posterior (matplotlib, Agg)."""
 
 from __future__ import annotations
 
@@ -113,6 +113,73 @@ def plot_sweep(
         ax.set_aspect("equal", adjustable="datalim")
         ax.set_title("rest positions of the CG", fontsize=9)
     else:
+        ax.set_axis_off()
+    figure.tight_layout()
+    path = Path(path)
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+    return path
+
+
+def plot_posterior(
+    values: Mapping[str, np.ndarray],
+    weights: np.ndarray,
+    laplace: Mapping[str, tuple[float, float | None, float | None]],
+    path: str | Path,
+    display: Mapping[str, tuple[str, float]] | None = None,
+    pair: tuple[str, str] | None = None,
+    bins: int = 40,
+) -> Path:
+    """Write the weighted histogram of each posterior quantity, with its 95 % interval (red, dashed) and
+    the Laplace approximation's normal and interval (black) beside it, and the scatter of a ``pair`` of
+    them, to ``path``.
+
+    ``values`` are the quantities at each draw, ``weights`` the draws' normalised weights (equal for
+    NUTS), ``laplace`` each quantity's ``(value, lo, hi)`` of the solve (``lo``/``hi`` None where it
+    has no interval). ``display`` gives a quantity's axis label and the size of its display unit in
+    its own unit, as for :func:`plot_effects`. The scatter shows 1,000 draws resampled by weight.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from invrecon.inverse.result import Z95
+    from invrecon.uncertainty.posterior import weighted_quantiles
+
+    names = list(values)
+    shown = {name: (display or {}).get(name, (name, 1.0)) for name in names}
+    scaled = {name: np.asarray(values[name], float) / shown[name][1] for name in names}
+    weights = np.asarray(weights, float)
+    panels = len(names) + (pair is not None)
+    columns = min(panels, 3)
+    rows = -(-panels // columns)
+    figure, axes = plt.subplots(rows, columns, figsize=(4.4 * columns, 3.6 * rows), squeeze=False)
+    flat = axes.ravel()
+    for ax, name in zip(flat, names, strict=False):
+        v, size = scaled[name], shown[name][1]
+        ax.hist(v, bins=bins, weights=weights, density=True, color="tab:blue", alpha=0.7, label="posterior")
+        for q in weighted_quantiles(v, weights, (0.025, 0.975)):
+            ax.axvline(q, color="tab:red", ls="--", lw=1)
+        value, lo, hi = laplace[name]
+        if lo is not None and hi is not None and hi > lo:
+            centre, sd = value / size, (hi - lo) / size / (2.0 * Z95)
+            grid = np.linspace(min(v.min(), lo / size), max(v.max(), hi / size), 200)
+            density = np.exp(-0.5 * ((grid - centre) / sd) ** 2) / (sd * np.sqrt(2.0 * np.pi))
+            ax.plot(grid, density, color="black", lw=1, label="Laplace")
+            for q in (lo / size, hi / size):
+                ax.axvline(q, color="black", ls=":", lw=1)
+        ax.set_xlabel(shown[name][0])
+        ax.set_title(shown[name][0], fontsize=9)
+        ax.legend(fontsize=7)
+    if pair is not None:
+        ax = flat[len(names)]
+        chosen = np.random.default_rng(0).choice(len(weights), size=min(1000, len(weights)), p=weights)
+        ax.scatter(scaled[pair[0]][chosen], scaled[pair[1]][chosen], s=3, alpha=0.4)
+        ax.set_xlabel(shown[pair[0]][0])
+        ax.set_ylabel(shown[pair[1]][0])
+        ax.set_title("posterior draws", fontsize=9)
+    for ax in flat[panels:]:
         ax.set_axis_off()
     figure.tight_layout()
     path = Path(path)
