@@ -11,6 +11,7 @@ model at the optimum. The result is printed before an exit 1, the reasons on std
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Annotated, Any
 
 import typer
@@ -21,7 +22,6 @@ from invrecon.cli._common import (
     EXIT_NOT_CONVERGED,
     CaseArgument,
     JsonOption,
-    PlotOption,
     UnitsOption,
     fail,
     finite,
@@ -66,6 +66,10 @@ SamplesOption = Annotated[
     ),
 ]
 SeedOption = Annotated[int, typer.Option("--seed", help="Seed of the draws.")]
+PosteriorPlotOption = Annotated[
+    Path | None,
+    typer.Option("--plot", help="Write the posterior histograms beside the Laplace normals (PNG, PDF, SVG)."),
+]
 
 
 def _scaled(value: float | None, factor: float) -> float | None:
@@ -171,7 +175,7 @@ def posterior(
     samples: SamplesOption = None,
     seed: SeedOption = 0,
     json_output: JsonOption = False,
-    plot: PlotOption = None,
+    plot: PosteriorPlotOption = None,
     units: UnitsOption = "us",
 ) -> None:
     """The Bayesian posterior of the impact speeds, delta-V, PDOF and EES beside the Laplace intervals."""
