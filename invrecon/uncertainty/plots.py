@@ -72,11 +72,7 @@ def plot_effects(
             ax.legend(fontsize=8)
         else:
             ax.set_axis_off()
-    figure.tight_layout()
-    path = Path(path)
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
-    return path
+    return _save(figure, path)
 
 
 def plot_sweep(
@@ -114,11 +110,7 @@ def plot_sweep(
         ax.set_title("rest positions of the CG", fontsize=9)
     else:
         ax.set_axis_off()
-    figure.tight_layout()
-    path = Path(path)
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
-    return path
+    return _save(figure, path)
 
 
 def plot_posterior(
@@ -181,6 +173,13 @@ def plot_posterior(
         ax.set_title("posterior draws", fontsize=9)
     for ax in flat[panels:]:
         ax.set_axis_off()
+    return _save(figure, path)
+
+
+def _save(figure, path: str | Path) -> Path:
+    """Lay out, write and close a figure; the path written."""
+    import matplotlib.pyplot as plt
+
     figure.tight_layout()
     path = Path(path)
     figure.savefig(path, dpi=110)
