@@ -17,7 +17,7 @@ run: $(BIN)/invrecon
 test: $(BIN)/invrecon
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
-	$(BIN)/pytest
+	$(BIN)/pytest -n auto --dist loadfile
 
 bench: $(BIN)/invrecon
 	$(BIN)/python benchmarks/trajectory.py

@@ -9,7 +9,8 @@ Measures, in one run on this machine:
 - the batched simulation alone (the 32 rest states), median of repeated calls;
 - a Monte Carlo sweep of the same case over the ten numeric factors
   (:func:`invrecon.uncertainty.monte_carlo.spin_out_sweep`), 10,000 draws after compilation, for two
-  chunk sizes, on one XLA CPU device and split over one device per core (goal: under 10 s).
+  chunk sizes, on one XLA CPU device with one thread and with a thread per core, and split over one
+  device per core (goal: under 10 s).
 
 Run: ``python benchmarks/doe.py [--repeats 5] [--samples 10000]``.
 """
@@ -83,15 +84,19 @@ def main() -> None:
         print(f"{name}: most significant {analysis.most_significant}")
 
     numeric = [f for f in factors if not f.is_table]
-    for devices in (jax.devices()[:1], jax.devices()):
+    cores = os.cpu_count() or 1
+    # One device and one thread; one device, a thread per core (the command's default); a device per core.
+    for devices, workers in ((jax.devices()[:1], 1), (jax.devices()[:1], cores), (jax.devices(), 1)):
         for chunk in (1024, 4096):
-            spin_out_sweep(case, numeric, chunk, chunk=chunk, devices=devices)
+            spin_out_sweep(case, numeric, chunk, chunk=chunk, devices=devices, workers=workers)
             start = time.perf_counter()
-            sweep = spin_out_sweep(case, numeric, args.samples, seed=1, chunk=chunk, devices=devices)
+            sweep = spin_out_sweep(
+                case, numeric, args.samples, seed=1, chunk=chunk, devices=devices, workers=workers
+            )
             elapsed = time.perf_counter() - start
             print(
-                f"Monte Carlo, {sweep.samples} draws in chunks of {chunk} on {len(devices)} device(s): "
-                f"{elapsed:.2f} s (goal < 10 s)"
+                f"Monte Carlo, {sweep.samples} draws in chunks of {chunk} on {len(devices)} device(s), "
+                f"{workers} thread(s): {elapsed:.2f} s (goal < 10 s)"
             )
     for name, stats in sweep.summary().items():
         print(f"  {name}: " + ", ".join(f"{k} {v:.3f}" for k, v in stats.items()))

@@ -1,11 +1,16 @@
 """Shared fixtures: the bundled cases and the Accord spin-out as model pytrees."""
 
+import copy
+import tomllib
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-from invrecon.case import load_case
+from invrecon.case import load_case, parse_case
 from invrecon.config import enable_float64
+from invrecon.inverse import build_problem
+from invrecon.inverse.problem import predict
 from invrecon.workflows.inputs import initial_state, scene_from_case, vehicle_model, wheel_conditions
 
 enable_float64()
@@ -13,6 +18,7 @@ enable_float64()
 ROOT = Path(__file__).resolve().parents[1]
 CASES = ROOT / "cases"
 ACCORD = CASES / "sae_2020_0639_accord_nominal.toml"
+INTERSECTION = CASES / "intersection_honda_crownvic.toml"
 
 SPIN_OUT_KEYS = (
     "rest",
@@ -48,3 +54,32 @@ def accord(accord_case):
         scene_from_case(accord_case),
         initial_state(spec),
     )
+
+
+@pytest.fixture(scope="session")
+def linear_case() -> dict:
+    """The intersection case with no spin-out and no crush: two unknown speeds against measured
+    separation velocities (sd 1 m/s), mu = 0.2 and e = 0.1 fixed, the evidence off the truth by a few
+    tenths of a m/s. Planar impact mechanics is linear in the approach velocities, so the residuals
+    are affine in the unknowns. A fresh copy of the case dictionary for each use is the caller's."""
+    d = tomllib.loads(INTERSECTION.read_text(encoding="utf-8"))
+    for vehicle in d["vehicles"]:
+        for key in (*SPIN_OUT_KEYS, "crush"):
+            vehicle.pop(key, None)
+    d["impact"].pop("impulse_ratio_fraction")
+    d["impact"]["impulse_ratio"] = 0.2
+    solve = d["solve"]
+    solve["unknowns"] = ["speed.accord", "speed.crown_victoria"]
+    for key in ("priors", "surface", "crush_energy_sd"):
+        solve.pop(key, None)
+    solve["truth"] = {"speed.accord": "73.363 ft/s", "speed.crown_victoria": "73.363 ft/s"}
+    for vehicle in solve["vehicles"]:
+        vehicle["separation"] = {"velocity": [0.0, 0.0], "velocity_sd": "1 m/s"}
+    problem = build_problem(parse_case(copy.deepcopy(d), "linear"))
+    velocity = np.asarray(predict(problem.structure, problem.known, problem.truth()).impact.post_velocity)
+    for i, vehicle in enumerate(solve["vehicles"]):
+        vehicle["separation"]["velocity"] = [
+            float(velocity[i, 0]) + 0.3 * (-1) ** i,
+            float(velocity[i, 1]) - 0.2,
+        ]
+    return d

@@ -6,12 +6,25 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from invrecon.cli import app
+from invrecon.cli import _common, app
 from invrecon.inverse import Estimate
 from invrecon.report.units import SI, US
 
 CASES = Path(__file__).resolve().parents[1] / "cases"
 runner = CliRunner()
+
+
+@pytest.fixture(autouse=True)
+def wide_tables():
+    """Tables 200 characters wide, so that no header wraps. The console's width is fixed when it is
+    made if COLUMNS and LINES are set then (as in a pytest-xdist worker), so ``env={"COLUMNS": ...}``
+    alone does not always reach it."""
+    console = _common.stdout
+    fixed = console._width, console._height  # None where the console follows the terminal
+    console.size = (200, 50)
+    yield
+    console._width, console._height = fixed
+
 
 COMMANDS = {
     "crush": (

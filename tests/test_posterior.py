@@ -29,7 +29,6 @@ from invrecon.case import parse_case
 from invrecon.cli import app
 from invrecon.cli.posterior import POSTERIOR_METHODS
 from invrecon.inverse import build_problem, solve_problem
-from invrecon.inverse.problem import predict
 from invrecon.inverse.result import Z95
 from invrecon.uncertainty.posterior import (
     METHODS,
@@ -46,8 +45,6 @@ from invrecon.uncertainty.posterior import (
     unconstrain,
     weighted_quantiles,
 )
-
-from .conftest import SPIN_OUT_KEYS
 
 CASE = Path(__file__).resolve().parents[1] / "cases" / "intersection_honda_crownvic.toml"
 runner = CliRunner()
@@ -123,34 +120,6 @@ def test_unconstrained_coordinates_and_weighted_quantiles():
     weights = np.zeros(100)
     weights[41] = 1.0
     assert np.allclose(weighted_quantiles(values, weights, [0.025, 0.975]), 42.0)
-
-
-@pytest.fixture(scope="module")
-def linear_case() -> dict:
-    """The intersection case with no spin-out and no crush: two unknown speeds against measured
-    separation velocities (sd 1 m/s), mu = 0.2 and e = 0.1 fixed, the evidence off the truth by a few
-    tenths of a m/s."""
-    d = tomllib.loads(CASE.read_text(encoding="utf-8"))
-    for vehicle in d["vehicles"]:
-        for key in (*SPIN_OUT_KEYS, "crush"):
-            vehicle.pop(key, None)
-    d["impact"].pop("impulse_ratio_fraction")
-    d["impact"]["impulse_ratio"] = 0.2
-    solve = d["solve"]
-    solve["unknowns"] = ["speed.accord", "speed.crown_victoria"]
-    for key in ("priors", "surface", "crush_energy_sd"):
-        solve.pop(key, None)
-    solve["truth"] = {"speed.accord": "73.363 ft/s", "speed.crown_victoria": "73.363 ft/s"}
-    for vehicle in solve["vehicles"]:
-        vehicle["separation"] = {"velocity": [0.0, 0.0], "velocity_sd": "1 m/s"}
-    problem = build_problem(parse_case(copy.deepcopy(d), "linear"))
-    velocity = np.asarray(predict(problem.structure, problem.known, problem.truth()).impact.post_velocity)
-    for i, vehicle in enumerate(solve["vehicles"]):
-        vehicle["separation"]["velocity"] = [
-            float(velocity[i, 0]) + 0.3 * (-1) ** i,
-            float(velocity[i, 1]) - 0.2,
-        ]
-    return d
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,5 @@
-"""``invrecon doe CASE --factors FACTORS.toml``: a two-level design of experiments on the spin-out."""
+"""``invrecon doe CASE --factors FACTORS.toml``: a two-level design of experiments on the spin-out, with
+the Sobol' indices on request (``--sobol N``)."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import typer
+from rich.progress import Progress
 from rich.table import Table
 
 from invrecon.cli._common import (
@@ -19,6 +21,7 @@ from invrecon.cli._common import (
     print_json,
     read_case,
     read_units,
+    stderr,
     stdout,
     warn,
 )
@@ -40,6 +43,15 @@ DesignOption = Annotated[
         "better) when not given.",
     ),
 ]
+SobolOption = Annotated[
+    int | None,
+    typer.Option(
+        "--sobol",
+        help="Add the Sobol' indices S1 and ST of each response, each value factor uniform over its range, "
+        "from N base samples (a power of 2, at least 16; N (k + 2) spin-outs for k factors).",
+        show_default=False,
+    ),
+]
 
 
 def doe(
@@ -54,9 +66,18 @@ def doe(
         typer.Option("--gradients/--no-gradients", help="Add the JAX gradient sensitivities at the case."),
     ] = True,
     units: UnitsOption = "us",
+    sobol: SobolOption = None,
 ) -> None:
-    """Run a two-level design of experiments on the spin-out: effects, ANOVA, aliases, gradients."""
+    """Run a two-level design of experiments on the spin-out: effects, ANOVA, aliases, gradients and,
+    with --sobol, Sobol' indices."""
     system = read_units(units)
+    if sobol is not None:
+        from invrecon.uncertainty.sobol import check_base_samples
+
+        try:
+            check_base_samples(sobol, "--sobol")
+        except ValueError as err:
+            raise fail(str(err)) from None
     from invrecon.uncertainty.doe import ALPHA, generated_design, read_design
     from invrecon.uncertainty.factors import read_factors
     from invrecon.uncertainty.spin_out import RESPONSES, spin_out_study
@@ -66,6 +87,7 @@ def doe(
         factor_list = read_factors(factors)
         chosen = generated_design([f.name for f in factor_list]) if design is None else read_design(design)
         study = spin_out_study(spec, factor_list, chosen, vehicle_id=vehicle, gradients=gradients)
+        sobol_result = None if sobol is None else _spin_out_sobol(spec, factor_list, sobol, vehicle)
     except (OSError, ValueError) as err:
         raise fail(str(err)) from None
     structure = study.structure
@@ -74,6 +96,9 @@ def doe(
     if not study.stopped.all():
         late = [int(i) + 1 for i in (~study.stopped).nonzero()[0]]
         warn(f"trials {late} reached the time limit before rest")
+    if sobol_result is not None and not sobol_result.stopped.all():
+        late = int((~sobol_result.stopped).sum())
+        warn(f"{late} of {sobol_result.stopped.size} Sobol' spin-outs reached the time limit before rest")
     responses: dict[str, Any] = {}
     for name in RESPONSES:
         analysis = study.analyses[name]
@@ -92,6 +117,17 @@ def doe(
         if gradients:
             entry["gradient_effects"] = {f: finite(v) for f, v in study.gradient_effects[name].items()}
             entry["nominal"] = finite(study.nominal[name])
+        if sobol_result is not None:
+            indices = sobol_result.indices
+            entry["sobol"] = {
+                key: {f: finite(v) for f, v in table[name].items()}
+                for key, table in (
+                    ("S1", indices.first_order),
+                    ("S1_conf", indices.first_order_conf),
+                    ("ST", indices.total_order),
+                    ("ST_conf", indices.total_order_conf),
+                )
+            }
         responses[name] = entry
     payload = {
         "vehicle": study.vehicle_id,
@@ -111,6 +147,12 @@ def doe(
     }
     if gradients:
         payload["nominal_coded"] = {f: finite(v) for f, v in study.nominal_coded.items()}
+    if sobol_result is not None:
+        payload["sobol"] = {
+            "base_samples": sobol_result.indices.base_samples,
+            "evaluations": sobol_result.indices.evaluations,
+            "left_out": list(sobol_result.left_out),
+        }
     if plot is not None:
         from invrecon.uncertainty.plots import plot_effects
 
@@ -139,7 +181,14 @@ def doe(
         table = Table(
             title=f"{title} ({label}): effects (low to high); most significant {analysis.most_significant}"
         )
-        for column in ("factor", "effect", "p", *(("gradient",) if gradients else ())):
+        columns = (
+            "factor",
+            "effect",
+            "p",
+            *(("gradient",) if gradients else ()),
+            *(("S1", "ST") if sobol_result is not None else ()),
+        )
+        for column in columns:
             table.add_column(column, justify="left" if column == "factor" else "right")
         for factor in chosen.factors:
             star = " *" if factor in analysis.significant else ""
@@ -147,8 +196,48 @@ def doe(
             cells = [factor, f"{effect:.3f}{star}", f"{analysis.p_values[factor]:.2g}"]
             if gradients:
                 cells.append(f"{study.gradient_effects[name][factor] / size:.3f}")
+            if sobol_result is not None:
+                cells.extend(_sobol_cells(sobol_result.indices, name, factor))
             table.add_row(*cells)
         stdout.print(table)
     stdout.print(f"* p < {ALPHA}; effects in the response's unit ({', '.join(labels)})")
+    if sobol_result is not None:
+        indices = sobol_result.indices
+        left_out = (
+            f"; left out (tables, as in the case): {', '.join(sobol_result.left_out)}"
+            if sobol_result.left_out
+            else ""
+        )
+        stdout.print(
+            f"S1, ST: Sobol' indices, each value factor uniform from low to high, {indices.base_samples} "
+            f"base samples, {indices.evaluations} spin-outs; +- at {indices.confidence:.0%}{left_out}"
+        )
     if plot is not None:
         stdout.print(f"effects plot written to {plot}")
+
+
+def _spin_out_sobol(case, factors, base_samples: int, vehicle: str | None):
+    """The Sobol' indices of the spin-out (:func:`invrecon.uncertainty.sobol.spin_out_sobol`), with a
+    progress bar on a terminal."""
+    from invrecon.uncertainty.sobol import spin_out_sobol
+
+    total = base_samples * (sum(not f.is_table for f in factors) + 2)
+    with Progress(console=stderr, transient=True, disable=not stderr.is_terminal) as bar:
+        task = bar.add_task("Sobol' spin-outs", total=total)
+        return spin_out_sobol(
+            case,
+            factors,
+            base_samples,
+            vehicle_id=vehicle,
+            progress=lambda done: bar.update(task, completed=done),
+        )
+
+
+def _sobol_cells(indices, response: str, factor: str) -> list[str]:
+    """The S1 and ST cells of a factor, with their confidence half-widths; a dash for one left out."""
+    if factor not in indices.inputs:
+        return ["-", "-"]
+    return [
+        f"{indices.first_order[response][factor]:.3f} +- {indices.first_order_conf[response][factor]:.3f}",
+        f"{indices.total_order[response][factor]:.3f} +- {indices.total_order_conf[response][factor]:.3f}",
+    ]

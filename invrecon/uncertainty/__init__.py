@@ -8,13 +8,17 @@ the Bayesian posterior.
   the gradient sensitivities at the case;
 - :mod:`invrecon.uncertainty.monte_carlo`: correlated normal and log-normal draws, propagated in
   chunks, and their summaries; the Monte Carlo of a spin-out;
+- :mod:`invrecon.uncertainty.sobol`: first-order and total Sobol' indices (SALib's Saltelli sampling
+  and estimators) of a batched model, and of a spin-out over its factors' ranges;
 - :mod:`invrecon.uncertainty.posterior`: the Bayesian posterior of a case's unknowns, by importance
   sampling from the Laplace approximation (PSIS) or NUTS, with their diagnostics (docs/posterior.md);
+- :mod:`invrecon.uncertainty.sampling`: the sampling distribution of the reconstruction, the case
+  re-solved for draws of its evidence within the stated uncertainties (docs/sensitivity.md);
 - :mod:`invrecon.uncertainty.plots`: main-effects, interaction, sweep and posterior plots.
 
-The design, factor and Monte Carlo modules import no JAX at import time;
-:mod:`invrecon.uncertainty.spin_out` and :mod:`invrecon.uncertainty.posterior` do (import them
-directly).
+The design, factor, Monte Carlo and Sobol' modules import no JAX at import time;
+:mod:`invrecon.uncertainty.spin_out`, :mod:`invrecon.uncertainty.posterior` and
+:mod:`invrecon.uncertainty.sampling` do (import them directly).
 """
 
 from invrecon.uncertainty.doe import (

@@ -15,7 +15,9 @@ one (sd = (high - low) / 4, sigma_log = ln(high / low) / 4).
 from __future__ import annotations
 
 import dataclasses
+import os
 from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -79,13 +81,16 @@ def propagate(
     inputs: np.ndarray,
     chunk: int = DEFAULT_CHUNK,
     progress: Callable[[int], None] | None = None,
+    workers: int = 1,
 ) -> np.ndarray:
     """The outputs of ``batched`` for every row of ``inputs``, ``chunk`` rows at a time.
 
     ``batched`` maps an array (chunk, inputs) to one of (chunk, outputs), typically
     ``jax.jit(jax.vmap(model))``; every call has the same shape (the last chunk padded with
     copies of its last row, dropped afterwards; so is a sample smaller than a chunk), so it compiles
-    once. ``progress`` is called with the number of rows done after each chunk.
+    once. ``workers`` threads share the chunks (a CPU runs a compiled call on its calling thread, so
+    one thread per core uses them all). ``progress`` is called with the number of rows done after
+    each chunk, in order.
     """
     inputs = np.asarray(inputs)
     n = inputs.shape[0]
@@ -93,15 +98,23 @@ def propagate(
         raise ValueError("propagate: no samples")
     if chunk < 1:
         raise ValueError(f"propagate: chunk = {chunk}; at least one sample a chunk")
-    pieces = []
-    for start in range(0, n, chunk):
+    if workers < 1:
+        raise ValueError(f"propagate: workers = {workers}; at least one")
+
+    def run(start: int) -> np.ndarray:
         piece = inputs[start : start + chunk]
         kept = piece.shape[0]
         if kept < chunk:
             piece = np.concatenate([piece, np.repeat(piece[-1:], chunk - kept, axis=0)])
-        pieces.append(np.asarray(batched(piece))[:kept])
-        if progress is not None:
-            progress(start + kept)
+        return np.asarray(batched(piece))[:kept]
+
+    starts = range(0, n, chunk)
+    pieces = []
+    with ThreadPoolExecutor(max_workers=min(workers, len(starts))) as pool:
+        for start, piece in zip(starts, pool.map(run, starts), strict=True):
+            pieces.append(piece)
+            if progress is not None:
+                progress(start + piece.shape[0])
     return np.concatenate(pieces)
 
 
@@ -173,14 +186,14 @@ def spin_out_sweep(
     chunk: int = DEFAULT_CHUNK,
     progress: Callable[[int], None] | None = None,
     devices: Sequence | None = None,
+    workers: int | None = None,
 ) -> Sweep:
     """Monte Carlo of a case's spin-out over the factors' ranges, read as 95 % ranges.
 
     The inputs of a draw are the straight line of :func:`invrecon.uncertainty.spin_out.linear_inputs`
     at the draw's coded levels: exact for the fields that enter the model pytrees linearly (every
     factor of the seed study but the aerodynamics table, which cannot be sampled). Each chunk is
-    split over ``devices`` (all of JAX's devices when None); on a CPU host, one device per core with
-    ``XLA_FLAGS=--xla_force_host_platform_device_count=N`` set before JAX starts.
+    split over ``devices`` and the chunks shared among ``workers`` threads (:func:`coded_spin_outs`).
 
     Raises
     ------
@@ -188,16 +201,9 @@ def spin_out_sweep(
         For a table factor, a log-normal factor whose levels do not have one sign, a bad correlation,
         or a field the case lacks.
     """
-    import jax
-    import jax.numpy as jnp
-    from jax.sharding import Mesh, NamedSharding, PartitionSpec
-
-    from invrecon.config import enable_float64
     from invrecon.uncertainty.factors import case_data, si_levels
-    from invrecon.uncertainty.spin_out import RESPONSES, coded_responses, linear_inputs, vehicle_index
-    from invrecon.workflows.inputs import settings_from_case
+    from invrecon.uncertainty.spin_out import RESPONSES
 
-    enable_float64()
     if samples < 2:
         raise ValueError(f"samples = {samples}: a sweep needs at least 2")
     factors = list(factors)
@@ -221,20 +227,7 @@ def spin_out_sweep(
     draws = sample_inputs(rng, samples, value, spread, lognormal, correlation)
     coded = (2.0 * draws - low - high) / (high - low)
 
-    index = vehicle_index(case, vehicle_id)
-    settings = settings_from_case(case)
-    nominal_inputs, slopes, coded0 = linear_inputs(case, factors, index)
-
-    devices = list(jax.devices() if devices is None else devices)
-    sharding = NamedSharding(Mesh(np.array(devices), ("samples",)), PartitionSpec("samples"))
-    chunk = -(-min(chunk, samples) // len(devices)) * len(devices)
-
-    def batched(x):
-        x = jax.device_put(jnp.asarray(x), sharding)
-        values, stopped = coded_responses(x, coded0, nominal_inputs, slopes, settings=settings)
-        return jnp.concatenate([values, stopped[:, None].astype(values.dtype)], axis=1)
-
-    results = propagate(batched, coded, chunk, progress)
+    index, results = coded_spin_outs(case, factors, coded, vehicle_id, chunk, progress, devices, workers)
     return Sweep(
         vehicle_id=case.vehicles[index].id,
         factors=tuple(f.name for f in factors),
@@ -243,3 +236,49 @@ def spin_out_sweep(
         stopped=results[:, len(RESPONSES)] > 0.5,
         seed=seed,
     )
+
+
+def coded_spin_outs(
+    case: Case,
+    factors: Sequence,
+    coded: np.ndarray,
+    vehicle_id: str | None = None,
+    chunk: int = DEFAULT_CHUNK,
+    progress: Callable[[int], None] | None = None,
+    devices: Sequence | None = None,
+    workers: int | None = None,
+) -> tuple[int, np.ndarray]:
+    """The spin-out responses at each row of coded factor levels (the straight line of
+    :func:`invrecon.uncertainty.spin_out.linear_inputs`), with whether each stopped.
+
+    Each chunk is split over ``devices`` (all of JAX's devices when None; on a CPU host, one device
+    per core with ``XLA_FLAGS=--xla_force_host_platform_device_count=N`` set before JAX starts), and
+    the chunks are shared among ``workers`` threads (when None: one per core where there is one
+    device, else one). Returns the vehicle's index in the case and an array (rows, responses + 1),
+    the last column 1 where the spin-out stopped.
+    """
+    import jax
+    import jax.numpy as jnp
+    from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+    from invrecon.config import enable_float64
+    from invrecon.uncertainty.spin_out import coded_responses, linear_inputs, vehicle_index
+    from invrecon.workflows.inputs import settings_from_case
+
+    enable_float64()
+    index = vehicle_index(case, vehicle_id)
+    settings = settings_from_case(case)
+    nominal_inputs, slopes, coded0 = linear_inputs(case, factors, index)
+
+    devices = list(jax.devices() if devices is None else devices)
+    sharding = NamedSharding(Mesh(np.array(devices), ("samples",)), PartitionSpec("samples"))
+    chunk = -(-min(chunk, coded.shape[0]) // len(devices)) * len(devices)
+
+    def batched(x):
+        x = jax.device_put(jnp.asarray(x), sharding)
+        values, stopped = coded_responses(x, coded0, nominal_inputs, slopes, settings=settings)
+        return jnp.concatenate([values, stopped[:, None].astype(values.dtype)], axis=1)
+
+    if workers is None:
+        workers = (os.cpu_count() or 1) if len(devices) == 1 else 1
+    return index, propagate(batched, coded, chunk, progress, workers)

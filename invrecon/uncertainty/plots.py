@@ -121,10 +121,12 @@ def plot_posterior(
     display: Mapping[str, tuple[str, float]] | None = None,
     pair: tuple[str, str] | None = None,
     bins: int = 40,
+    label: str = "posterior",
 ) -> Path:
     """Write the weighted histogram of each posterior quantity, with its 95 % interval (red, dashed) and
     the Laplace approximation's normal and interval (black) beside it, and the scatter of a ``pair`` of
-    them, to ``path``.
+    them, to ``path``; ``label`` names the draws (``re-solved`` for the sampling distribution of
+    :mod:`invrecon.uncertainty.sampling`, whose weights are equal).
 
     ``values`` are the quantities at each draw, ``weights`` the draws' normalised weights (equal for
     NUTS), ``laplace`` each quantity's ``(value, lo, hi)`` of the solve (``lo``/``hi`` None where it
@@ -150,7 +152,7 @@ def plot_posterior(
     flat = axes.ravel()
     for ax, name in zip(flat, names, strict=False):
         v, size = scaled[name], shown[name][1]
-        ax.hist(v, bins=bins, weights=weights, density=True, color="tab:blue", alpha=0.7, label="posterior")
+        ax.hist(v, bins=bins, weights=weights, density=True, color="tab:blue", alpha=0.7, label=label)
         for q in weighted_quantiles(v, weights, (0.025, 0.975)):
             ax.axvline(q, color="tab:red", ls="--", lw=1)
         value, lo, hi = laplace[name]
@@ -170,7 +172,7 @@ def plot_posterior(
         ax.scatter(scaled[pair[0]][chosen], scaled[pair[1]][chosen], s=3, alpha=0.4)
         ax.set_xlabel(shown[pair[0]][0])
         ax.set_ylabel(shown[pair[1]][0])
-        ax.set_title("posterior draws", fontsize=9)
+        ax.set_title(f"{label} draws", fontsize=9)
     for ax in flat[panels:]:
         ax.set_axis_off()
     return _save(figure, path)

@@ -738,27 +738,35 @@ def sample_posterior(
 def _vehicle_summaries(problem: Problem, result: Result, draws: Draws):
     """Each moving vehicle's posterior summaries of :data:`QUANTITIES`, their Laplace estimates and
     their values at the draws."""
+    values, laplace = impact_values(problem, result, draws.theta)
+    vehicles = {vid: {name: summarise(v, draws) for name, v in q.items()} for vid, q in values.items()}
+    return vehicles, laplace, values
+
+
+def impact_values(problem: Problem, result: Result, thetas: np.ndarray):
+    """Each moving vehicle's :data:`QUANTITIES` at every row of ``thetas`` (PDOF unwrapped about the
+    solve's value, so that values on either side of +-180 deg do not split), and the solve's Laplace
+    estimates of the same quantities: two dicts keyed by vehicle id, then by quantity."""
     size = 1024
-    n = len(draws.theta)
+    thetas = np.asarray(thetas, float).reshape(-1, len(problem.names))
     parts = []
-    for first in range(0, n, size):
-        rows = draws.theta[first : first + size]
+    for first in range(0, len(thetas), size):
+        rows = thetas[first : first + size]
         padded = np.concatenate([rows, np.repeat(rows[:1], size - len(rows), axis=0)])
         out = _impact_quantities(problem.structure, problem.known, problem.evidence, jnp.asarray(padded))
         parts.append([np.asarray(a)[: len(rows)] for a in out])
-    speed, delta_v, pdof, ees = (np.concatenate([p[k] for p in parts]) for k in range(4))
-    vehicles, laplace, at_draws = {}, {}, {}
+    empty = np.zeros((0, 2))
+    speed, delta_v, pdof, ees = (np.concatenate([p[k] for p in parts]) if parts else empty for k in range(4))
+    values, laplace = {}, {}
     for slot, vid in problem.moving:
         solved = result.vehicles[vid]
         centre = solved.pdof.value
-        # PDOF about the solve's value, so that draws on either side of +-180 deg do not split.
         unwrapped = centre + np.remainder(pdof[:, slot] - centre + math.pi, 2.0 * math.pi) - math.pi
-        values = {"impact_speed": speed[:, slot], "delta_v": delta_v[:, slot], "pdof": unwrapped}
+        quantities = {"impact_speed": speed[:, slot], "delta_v": delta_v[:, slot], "pdof": unwrapped}
         estimates = {"impact_speed": solved.impact_speed, "delta_v": solved.delta_v, "pdof": solved.pdof}
         if problem.crush_available and solved.ees is not None:
-            values["ees"] = ees[:, slot]
+            quantities["ees"] = ees[:, slot]
             estimates["ees"] = solved.ees
-        vehicles[vid] = {name: summarise(v, draws) for name, v in values.items()}
+        values[vid] = quantities
         laplace[vid] = estimates
-        at_draws[vid] = values
-    return vehicles, laplace, at_draws
+    return values, laplace
