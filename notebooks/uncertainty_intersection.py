@@ -47,7 +47,7 @@ from invrecon.inverse import build_problem, solve_problem
 from invrecon.report.fit import solution_fit, solution_theta
 from invrecon.report.solve_diagram import draw_solution
 from invrecon.report.units import US
-from invrecon.uncertainty.plots import plot_posterior
+from invrecon.uncertainty.plots import plot_impact_quantities
 from invrecon.uncertainty.posterior import sample_posterior
 from invrecon.uncertainty.sampling import sampling_distribution
 from invrecon.units import MPH
@@ -176,33 +176,22 @@ for vid in result.vehicles:
         print(f"{vid:>15} {label:>13} {shown[0]:>17} {shown[1]:>17} {shown[2]:>17}  {ratios}")
 
 # %% [markdown]
-# The histograms: the re-solves (left figure) and the weighted posterior draws (right), each with the
+# The histograms: the re-solves (first figure) and the weighted posterior draws (second), each with the
 # Laplace normal and its interval (black) and the sample's own 2.5 and 97.5 % quantiles (red).
 
-
 # %%
-def quantity_plot(values, laplace_of, weights, name: str, label: str) -> Path:
-    chosen, laplace, labels = {}, {}, {}
-    for vid, quantities in values.items():
-        for key in ("impact_speed", "delta_v"):
-            name_key = f"{vid}.{key}"
-            chosen[name_key] = quantities[key]
-            e = laplace_of[vid][key]
-            laplace[name_key] = (e.value, e.lo, e.hi)
-            labels[name_key] = (f"{vid} {key.replace('_', ' ')} [mph]", MPH)
-    vids = list(values)
-    pair = (f"{vids[0]}.impact_speed", f"{vids[1]}.impact_speed")
-    return plot_posterior(
-        chosen, weights, laplace, FIGURES / f"{name}.png", display=labels, pair=pair, label=label
-    )
-
-
 kept = int(resolved.converged.sum())
+equal = np.full(kept, 1.0 / kept)
 show_file(
-    quantity_plot(resolved.values, resolved.laplace, np.full(kept, 1.0 / kept), "resolved", "re-solved")
+    plot_impact_quantities(
+        resolved.values, resolved.laplace, equal, FIGURES / "resolved.png", US, "re-solved"
+    )
 )
+weights = posterior.draws.weights
 show_file(
-    quantity_plot(posterior.values, posterior.laplace, posterior.draws.weights, "posterior", "posterior")
+    plot_impact_quantities(
+        posterior.values, posterior.laplace, weights, FIGURES / "posterior.png", US, "posterior"
+    )
 )
 
 # %% [markdown]

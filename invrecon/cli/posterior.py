@@ -255,24 +255,6 @@ def _table(found, title: str, system) -> None:
 
 
 def _plot(found, path, system) -> None:
-    plot_quantities(found.values, found.laplace, found.draws.weights, path, system, "posterior")
+    from invrecon.uncertainty.plots import plot_impact_quantities
 
-
-def plot_quantities(values_of, laplace_of, weights, path, system, label: str) -> None:
-    """Histograms of each vehicle's impact speed and delta-V at the draws beside the Laplace normals,
-    and the scatter of the two impact speeds (``values_of`` and ``laplace_of`` keyed by vehicle id,
-    then by quantity, as :func:`invrecon.uncertainty.posterior.impact_values` gives them)."""
-    from invrecon.uncertainty.plots import plot_posterior
-
-    values, laplace, display = {}, {}, {}
-    for vid, quantities in values_of.items():
-        for key in ("impact_speed", "delta_v"):
-            name = f"{vid}.{key}"
-            values[name] = quantities[key]
-            e = laplace_of[vid][key]
-            laplace[name] = (e.value, e.lo, e.hi)
-            title = "impact speed" if key == "impact_speed" else "delta-V"
-            display[name] = (f"{vid} {title} [{system.label('speed')}]", system.unit("speed").size)
-    vehicles = list(values_of)
-    pair = (f"{vehicles[0]}.impact_speed", f"{vehicles[1]}.impact_speed") if len(vehicles) == 2 else None
-    plot_posterior(values, weights, laplace, path, display=display, pair=pair, label=label)
+    plot_impact_quantities(found.values, found.laplace, found.draws.weights, path, system, "posterior")

@@ -195,11 +195,11 @@ def _reconstruction(
     if kept == 0:
         raise fail(f"none of the {samples} re-solves converged", EXIT_NOT_CONVERGED)
     if plot is not None:
-        from invrecon.cli.posterior import plot_quantities
+        from invrecon.uncertainty.plots import plot_impact_quantities
 
         try:
             weights = np.full(kept, 1.0 / kept)
-            plot_quantities(found.values, found.laplace, weights, plot, system, "re-solved")
+            plot_impact_quantities(found.values, found.laplace, weights, plot, system, "re-solved")
         except (ValueError, OSError) as err:
             raise fail(f"--plot = {plot}: {err}") from None
     summary = found.summary()

@@ -178,6 +178,33 @@ def plot_posterior(
     return _save(figure, path)
 
 
+def plot_impact_quantities(
+    values_of: Mapping[str, Mapping[str, np.ndarray]],
+    laplace_of: Mapping[str, Mapping],
+    weights: np.ndarray,
+    path: str | Path,
+    units,
+    label: str = "posterior",
+) -> Path:
+    """:func:`plot_posterior` of each vehicle's impact speed and delta-V, with the scatter of the two
+    impact speeds: ``values_of`` and ``laplace_of`` (the solve's
+    :class:`~invrecon.inverse.result.Estimate` s) keyed by vehicle id, then by quantity, as
+    :func:`invrecon.uncertainty.posterior.impact_values` gives them; speeds shown in ``units``
+    (:mod:`invrecon.report.units`)."""
+    values, laplace, display = {}, {}, {}
+    for vid, quantities in values_of.items():
+        for key in ("impact_speed", "delta_v"):
+            name = f"{vid}.{key}"
+            values[name] = quantities[key]
+            e = laplace_of[vid][key]
+            laplace[name] = (e.value, e.lo, e.hi)
+            title = "impact speed" if key == "impact_speed" else "delta-V"
+            display[name] = (f"{vid} {title} [{units.label('speed')}]", units.unit("speed").size)
+    vehicles = list(values_of)
+    pair = (f"{vehicles[0]}.impact_speed", f"{vehicles[1]}.impact_speed") if len(vehicles) == 2 else None
+    return plot_posterior(values, weights, laplace, path, display=display, pair=pair, label=label)
+
+
 def _save(figure, path: str | Path) -> Path:
     """Lay out, write and close a figure; the path written."""
     import matplotlib.pyplot as plt
