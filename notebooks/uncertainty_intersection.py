@@ -158,7 +158,7 @@ def display_value(value: float, unit: str) -> float:
     return np.degrees(value) if unit == "deg" else value / MPH
 
 
-header = f"{'vehicle':>15} {'quantity':>13} {'Laplace':>17} {'re-solved':>17} {'posterior':>17}  widths"
+header = f"{'vehicle':>15} {'quantity':>19} {'Laplace':>17} {'re-solved':>17} {'posterior':>17}  widths"
 print(header)
 resolved_summary = resolved.summary()
 for vid in result.vehicles:
@@ -173,7 +173,7 @@ for vid in result.vehicles:
         width = laplace.hi - laplace.lo
         ratios = ", ".join(f"{(hi - lo) / width:.2f}" for lo, hi in intervals[1:])
         label = f"{title} ({unit})"
-        print(f"{vid:>15} {label:>13} {shown[0]:>17} {shown[1]:>17} {shown[2]:>17}  {ratios}")
+        print(f"{vid:>15} {label:>19} {shown[0]:>17} {shown[1]:>17} {shown[2]:>17}  {ratios}")
 
 # %% [markdown]
 # The histograms: the re-solves (first figure) and the weighted posterior draws (second), each with the
