@@ -115,7 +115,9 @@ def main(argv: list[str]) -> int:
         score = score_results(full_rows)
         coverage = "-" if score.coverage_95 is None else f"{100 * score.coverage_95:.1f} %"
         print(
-            f"full solve, 1 worker: {score.solved} of {score.cases} solved; 95 % intervals holding the "
+            f"full solve, 1 worker: {score.solved} of {score.cases} solved ({score.not_converged} not "
+            f"converged, {score.misfit} converged where the evidence does not fit); "
+            f"95 % intervals holding the "
             f"truth: {coverage} of {score.intervals}; |error| median {score.median_abs_error_pct:.2f} %, "
             f"90th percentile {score.p90_abs_error_pct:.2f} %"
         )

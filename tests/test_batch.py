@@ -166,7 +166,7 @@ def test_dask_cluster_gives_the_local_results(local, case_dir, tmp_path):
     assert _without_timing(read_results(tmp_path / "results")) == _without_timing(local[1])
 
 
-def _row(case, status, speeds=None, intervals=None, truth=None):
+def _row(case, status, speeds=None, intervals=None, truth=None, fit_ok=True):
     row = {"case": case, "sha256": "0" * 64, "status": status, "message": "", "method": "optax", "name": case}
     for n in (1, 2):
         row[f"vehicle_{n}_id"] = f"car_{n}"
@@ -178,7 +178,7 @@ def _row(case, status, speeds=None, intervals=None, truth=None):
             ]
         if truth is not None:
             row[f"vehicle_{n}_true_impact_speed_mps"] = truth[n - 1]
-    row.update(wall_time_s=1.0, compile_time_s=0.0, fit_ok=True)
+    row.update(wall_time_s=1.0, compile_time_s=0.0, fit_ok=fit_ok)
     return row
 
 
@@ -188,15 +188,19 @@ def test_score_counts_errors_and_coverage_of_a_hand_made_table(tmp_path):
         _row("b.toml", "solved", (15.0, 24.0), ((14.0, 16.0), (22.0, 26.0)), (15.0, 20.0)),  # 0 %, +20 %
         _row("c.toml", "not_converged", (30.0, 30.0), ((29.0, 31.0), (29.0, 31.0)), (10.0, 10.0)),
         _row("d.toml", "failed"),
+        # Converged where the evidence does not fit (another basin): failed, and not scored.
+        _row("e.toml", "solved", (30.0, 5.0), ((29.0, 31.0), (4.0, 6.0)), (10.0, 20.0), fit_ok=False),
     ]
     write_part(tmp_path, 1, rows)
     result = runner.invoke(app, ["score", str(tmp_path), "--json"])
     assert result.exit_code == 0, result.output
     score = json.loads(result.stdout)
-    assert (score["cases"], score["solved"], score["failed"]) == (4, 2, 2)
-    assert (score["not_converged"], score["errors"]) == (1, 1)
+    assert (score["cases"], score["solved"], score["failed"]) == (5, 2, 3)
+    assert (score["not_converged"], score["misfit"], score["errors"]) == (1, 1, 1)
+    assert score["misfits"] == [{"case": "e.toml", "name": "e.toml"}]
     # Intervals holding the truth: a.toml's first, b.toml's first; not a.toml's second (18.5-19.5
-    # against 20) nor b.toml's second (22-26 against 20). The not-converged case does not count.
+    # against 20) nor b.toml's second (22-26 against 20). The not-converged and misfit cases do not
+    # count.
     assert score["coverage_95"] == 0.5
     # |errors| 5, 5, 0, 20 %: median 5 %; 90th percentile, linear between the 3rd and 4th of the
     # sorted values at 0.9 * 3 = 2.7: 5 + 0.7 * 15 = 15.5 %.
@@ -206,6 +210,7 @@ def test_score_counts_errors_and_coverage_of_a_hand_made_table(tmp_path):
     assert score["worst"][0] == {"case": "b.toml", "name": "b.toml", "vehicle": "car_2", "error_pct": 20.0}
     table = runner.invoke(app, ["score", str(tmp_path)])
     assert table.exit_code == 0 and "b.toml" in table.stdout and "50.0 % of 4" in table.stdout
+    assert "does not fit (not scored): e.toml" in table.stdout
 
 
 def test_score_refuses_results_without_truth_and_a_folder_without_results(tmp_path):

@@ -1,7 +1,10 @@
 """Scoring a synthetic set's results: impact-speed errors against the truth, interval coverage.
 
 Over the rows of a results folder (:func:`invrecon.batch.results.read_results`): a case counts as
-solved where its status is ``solved``; one that did not converge or failed counts as failed. Each
+solved where its status is ``solved`` and its optimum fits the evidence (``fit_ok``: no weighted
+residual beyond ``invrecon.inverse.problem.LARGE_RESIDUAL``, the rule by which ``invrecon solve``
+exits 1); one that did not converge, converged to a point that does not fit (a ``misfit``: another
+basin, away from the answer) or failed counts as failed. Each
 solved case with a recorded truth gives two impact-speed estimates (one per vehicle), each with its
 error ``100 (estimate - truth) / truth`` [%] and, where the method gives a 95 % interval, whether
 the interval holds the truth. The coverage is the fraction of those estimates whose interval holds
@@ -22,12 +25,14 @@ class Score:
 
     ``coverage_95`` is the fraction of the solved cases' impact-speed estimates whose 95 % interval
     holds the truth, over those with an interval (None where none has one); ``worst`` the cases with the
-    largest absolute error of either speed, largest first, as (case, name, vehicle id, error [%]).
+    largest absolute error of either speed, largest first, as (case, name, vehicle id, error [%]);
+    ``misfits`` the cases that converged to a point that does not fit the evidence, as (case, name).
     """
 
     cases: int
     solved: int
     not_converged: int
+    misfit: int
     errors: int
     estimates: int
     intervals: int
@@ -36,11 +41,12 @@ class Score:
     p90_abs_error_pct: float | None
     mean_error_pct: float | None
     worst: tuple[tuple[str, str, str, float], ...]
+    misfits: tuple[tuple[str, str], ...] = ()
 
     @property
     def failed(self) -> int:
-        """Cases that did not converge or failed."""
-        return self.not_converged + self.errors
+        """Cases that did not converge, converged to a misfit, or failed."""
+        return self.not_converged + self.misfit + self.errors
 
     def as_dict(self) -> dict[str, Any]:
         """The score as JSON-ready values."""
@@ -49,6 +55,7 @@ class Score:
             "solved": self.solved,
             "failed": self.failed,
             "not_converged": self.not_converged,
+            "misfit": self.misfit,
             "errors": self.errors,
             "estimates": self.estimates,
             "intervals": self.intervals,
@@ -60,6 +67,7 @@ class Score:
                 {"case": case, "name": name, "vehicle": vehicle, "error_pct": error}
                 for case, name, vehicle, error in self.worst
             ],
+            "misfits": [{"case": case, "name": name} for case, name in self.misfits],
         }
 
 
@@ -69,14 +77,16 @@ def score_results(rows: list[dict[str, Any]], worst: int = 5) -> Score:
     Parameters
     ----------
     rows : one row per case.
-    worst : how many of the worst cases to name.
+    worst : how many of the worst cases (and of the misfits) to name.
 
     Raises
     ------
     ValueError
         When solved cases are there but none records a truth (not a synthetic set).
     """
-    solved = [row for row in rows if row["status"] == "solved"]
+    converged = [row for row in rows if row["status"] == "solved"]
+    solved = [row for row in converged if row.get("fit_ok") is not False]
+    misfits = [(row["case"], row.get("name") or "") for row in converged if row.get("fit_ok") is False]
     errors, covered, by_case = [], [], []
     truths = 0
     for row in solved:
@@ -104,6 +114,7 @@ def score_results(rows: list[dict[str, Any]], worst: int = 5) -> Score:
         cases=len(rows),
         solved=len(solved),
         not_converged=sum(1 for row in rows if row["status"] == "not_converged"),
+        misfit=len(misfits),
         errors=sum(1 for row in rows if row["status"] == "failed"),
         estimates=len(errors),
         intervals=len(covered),
@@ -112,4 +123,5 @@ def score_results(rows: list[dict[str, Any]], worst: int = 5) -> Score:
         p90_abs_error_pct=float(np.percentile(absolute, 90)) if errors else None,
         mean_error_pct=float(np.mean(errors)) if errors else None,
         worst=tuple(by_case[:worst]),
+        misfits=tuple(misfits[:worst]),
     )

@@ -23,7 +23,8 @@ def _percent(value: float | None) -> str:
 def score(results: ResultsArgument, worst: WorstOption = 5, json_output: JsonOption = False) -> None:
     """Score a synthetic set's results against its truth: impact-speed errors, 95 % interval coverage.
 
-    The truth is each case's [solve.truth]; a case that did not converge or failed counts as failed.
+    The truth is each case's [solve.truth]; a case that did not converge, converged to a point that
+    does not fit its evidence (a misfit, as invrecon solve exits 1 on) or failed counts as failed.
     """
     from invrecon.batch import read_results, score_results
 
@@ -43,7 +44,10 @@ def score(results: ResultsArgument, worst: WorstOption = 5, json_output: JsonOpt
     for name, value in (
         ("cases", outcome.cases),
         ("solved", outcome.solved),
-        ("failed (not converged, errors)", f"{outcome.failed} ({outcome.not_converged}, {outcome.errors})"),
+        (
+            "failed (not converged, misfit, errors)",
+            f"{outcome.failed} ({outcome.not_converged}, {outcome.misfit}, {outcome.errors})",
+        ),
         ("impact speeds scored", outcome.estimates),
         (
             "95 % intervals holding the truth",
@@ -62,3 +66,10 @@ def score(results: ResultsArgument, worst: WorstOption = 5, json_output: JsonOpt
         for case, name, vehicle, error in outcome.worst:
             cases.add_row(case, name, vehicle, f"{error:+.2f} %")
         stdout.print(cases)
+    if outcome.misfits:
+        shown = ", ".join(name or case for case, name in outcome.misfits)
+        more = outcome.misfit - len(outcome.misfits)
+        stdout.print(
+            f"converged where the evidence does not fit (not scored): {shown}"
+            + (f" and {more} more" if more else "")
+        )
