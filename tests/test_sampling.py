@@ -119,6 +119,14 @@ def test_bad_arguments_are_refused(linear):
         sampling_distribution(problem, 10, result=_not_converged(result))
 
 
+def test_no_converged_re_solve_is_not_summarised(linear):
+    problem, result = linear
+    found = sampling_distribution(problem, 4, seed=1, result=result)
+    none = dataclasses.replace(found, converged=np.zeros(4, bool))
+    with pytest.raises(ValueError, match="none of the 4 re-solves converged"):
+        none.summary()
+
+
 def _not_converged(result):
     return dataclasses.replace(result, converged=False, message="Levenberg-Marquardt did not converge")
 

@@ -157,7 +157,15 @@ class SamplingDistribution:
         return self.theta.shape[0]
 
     def summary(self) -> dict[str, dict[str, dict[str, float]]]:
-        """Per vehicle, :func:`~invrecon.uncertainty.monte_carlo.summarise` of each quantity."""
+        """Per vehicle, :func:`~invrecon.uncertainty.monte_carlo.summarise` of each quantity.
+
+        Raises
+        ------
+        ValueError
+            When no re-solve converged (there is nothing to summarise).
+        """
+        if not self.converged.any():
+            raise ValueError(f"none of the {self.samples} re-solves converged: nothing to summarise")
         return {
             vid: {name: summarise(values) for name, values in quantities.items()}
             for vid, quantities in self.values.items()
