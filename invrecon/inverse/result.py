@@ -64,6 +64,13 @@ SCREEN_SEPARATION = 0.25
 """A candidate seeds a secondary start only where some impact speed differs by more than this
 fraction from the main start's and from every seed chosen before it."""
 
+RESCUE_SCREEN = 4
+"""Batches of :data:`SCREEN_POINTS` in the screening of every unknown that rescues a solve whose
+converged starts all miss the evidence (:func:`_rescued`)."""
+
+RESCUE_STARTS = 3
+"""Starts, the lowest of that screening, run to convergence by the rescue."""
+
 TURN_ROWS = 9
 """Rows of the objectives of the turn-count seeds: the main start and the eight neighbouring turn
 counts, padded with the main start where fewer are in bounds (one shape, so one compilation)."""
@@ -306,6 +313,7 @@ def solve_problem(problem: Problem, method: str = "optax") -> Result:
     if method == "casadi":
         return _casadi_result(problem, start, speed_slots, estimate, crash3_note)
     batch = _solve_starts(problem, estimate, start, speed_slots, problem.case.solve.starts)
+    batch = _rescued(problem, batch)
     objectives = np.asarray(batch.objective)
     converged = np.asarray(batch.converged)
     ranked = np.where(np.isfinite(objectives), objectives, np.inf)
@@ -425,6 +433,46 @@ def _run_on(problem: Problem, batch: LeastSquaresResult, iterations: int) -> Lea
         return getattr(batch, field).at[index].set(value)
 
     return LeastSquaresResult(*(merged(field) for field in LeastSquaresResult._fields))
+
+
+def _fits(problem: Problem, residuals: np.ndarray) -> bool:
+    """No active weighted residual beyond :data:`LARGE_RESIDUAL` (as ``Result.fit_ok``)."""
+    return not np.any(np.abs(np.asarray(residuals)[np.asarray(active_residuals(problem))]) > LARGE_RESIDUAL)
+
+
+def _rescued(problem: Problem, batch: LeastSquaresResult) -> LeastSquaresResult:
+    """``batch`` with :data:`RESCUE_STARTS` more starts where none of its converged ones fits the
+    evidence: the lowest of a Sobol screening of every unknown at once (the impact speeds over their
+    bounds, each other unknown over its prior's 95 % range or its bounds), run to convergence.
+
+    The crash3 speeds are the main start, and the other unknowns start at their priors' centres; where
+    the crash3 estimate is far off, or the rest positions hang on an unknown far from its centre (the
+    impulse ratio, above all), the searches from there end in another basin, at a point that misses
+    the evidence by many sd. A case that fits is not touched.
+    """
+    converged = np.flatnonzero(np.asarray(batch.converged))
+    residuals = np.asarray(batch.residuals)
+    if any(_fits(problem, residuals[k]) for k in converged):
+        return batch
+    lower, upper = np.asarray(problem.lower), np.asarray(problem.upper)
+    centre, spread = np.asarray(problem.evidence.prior_centre), np.asarray(problem.evidence.prior_spread)
+    weighted = np.asarray(problem.evidence.prior_weight) > 0
+    logged = np.asarray(problem.evidence.prior_log) > 0
+    with np.errstate(over="ignore", invalid="ignore"):
+        low = np.where(logged, centre * np.exp(-2.0 * spread), centre - 2.0 * spread)
+        high = np.where(logged, centre * np.exp(2.0 * spread), centre + 2.0 * spread)
+    low = np.clip(np.where(weighted, low, lower), lower, upper)
+    high = np.clip(np.where(weighted, high, upper), lower, upper)
+    for i, unknown in enumerate(problem.unknowns):
+        if unknown.kind == SPEED_KIND:
+            low[i], high[i] = lower[i], upper[i]
+    unit = qmc.Sobol(len(lower), scramble=False).random(RESCUE_SCREEN * SCREEN_POINTS)
+    points = low + unit * (high - low)
+    objectives = np.concatenate([_objectives(problem, part) for part in np.split(points, RESCUE_SCREEN)])
+    seeds = points[np.argsort(np.where(np.isfinite(objectives), objectives, np.inf))[:RESCUE_STARTS]]
+    limit = problem.case.solve.max_iterations
+    more = solve_starts(problem, seeds, [limit] * len(seeds))
+    return jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a, b]), batch, more)
 
 
 def _screened_starts(
