@@ -435,9 +435,20 @@ def _run_on(problem: Problem, batch: LeastSquaresResult, iterations: int) -> Lea
     return LeastSquaresResult(*(merged(field) for field in LeastSquaresResult._fields))
 
 
+def _active_residual_map(problem: Problem, residuals) -> dict[str, float]:
+    """The weighted residuals in use (:func:`active_residuals`) by name."""
+    names, active = problem.residual_names(), active_residuals(problem)
+    return {n: float(v) for n, v, a in zip(names, np.asarray(residuals), active, strict=True) if a}
+
+
+def _large(residual_map: dict[str, float]) -> dict[str, float]:
+    """The residuals beyond :data:`LARGE_RESIDUAL` sd: the evidence the optimum does not fit."""
+    return {n: v for n, v in residual_map.items() if abs(v) > LARGE_RESIDUAL}
+
+
 def _fits(problem: Problem, residuals: np.ndarray) -> bool:
     """No active weighted residual beyond :data:`LARGE_RESIDUAL` (as ``Result.fit_ok``)."""
-    return not np.any(np.abs(np.asarray(residuals)[np.asarray(active_residuals(problem))]) > LARGE_RESIDUAL)
+    return not _large(_active_residual_map(problem, residuals))
 
 
 def _rescued(problem: Problem, batch: LeastSquaresResult) -> LeastSquaresResult:
@@ -530,11 +541,8 @@ def _assemble(
     )
     derived = _estimates(np.asarray(values), cov, np.asarray(G))
     per = {name: derived[2 * k : 2 * k + 2] for k, name in enumerate(_DERIVED)}
-    r = np.asarray(r)
-    names = problem.residual_names()
-    active = active_residuals(problem)
-    residual_map = {n: float(v) for n, v, a in zip(names, r, active, strict=True) if a}
-    large = {n: v for n, v in residual_map.items() if abs(v) > LARGE_RESIDUAL}
+    residual_map = _active_residual_map(problem, r)
+    large = _large(residual_map)
     if large:
         message += "; the evidence does not fit: " + ", ".join(f"{n} = {v:+.1f} sd" for n, v in large.items())
     if len(basins) > 1:
