@@ -23,8 +23,9 @@ from invrecon.batch import plan_chunks, read_results, run_batch, structure_key
 from invrecon.batch.cases import find_case_files
 from invrecon.batch.engine import CHUNK_CASES, METHODS
 from invrecon.batch.results import write_part
+from invrecon.batch.score import score_results
 from invrecon.batch.synthetic import APPROACH_ANGLE_RANGE, SPEED_RANGE, UNKNOWNS, synthetic_case
-from invrecon.batch.worker import SINGLE_THREAD_ENVIRONMENT
+from invrecon.batch.worker import SINGLE_THREAD_ENVIRONMENT, solve_chunk
 from invrecon.case import parse_case
 from invrecon.cli import app
 from invrecon.inverse import build_problem
@@ -231,6 +232,25 @@ def test_score_of_the_synthetic_crash3_batch(local, tmp_path):
     assert score["coverage_95"] is None  # crash3 gives no interval
     assert 0.0 < score["median_abs_error_pct"] < 25.0
     assert score["p90_abs_error_pct"] >= score["median_abs_error_pct"]
+
+
+def test_a_case_against_a_fixed_pole_is_a_row_of_one_vehicle():
+    path = CASES / "pole_impact_example.toml"
+    item = {
+        "key": path.name,
+        "sha256": "-",
+        "text": path.read_text(),
+        "structure": structure_key(tomllib.loads(path.read_text())),
+    }
+    (row,) = solve_chunk([item], "crash3")
+    assert row["status"] == "solved", row["message"]
+    assert (row["vehicle_1_id"], row["vehicle_2_id"]) == ("accord", "pole")
+    truth = 40 / 3.6  # [solve.truth] "speed.accord" = "40 km/h"
+    assert row["vehicle_1_true_impact_speed_mps"] == pytest.approx(truth, rel=1e-12)
+    assert row["vehicle_1_impact_speed_mps"] == pytest.approx(truth, rel=0.05)
+    assert row["vehicle_2_impact_speed_mps"] is None and row["vehicle_2_true_impact_speed_mps"] is None
+    score = score_results([row])
+    assert (score.solved, score.estimates) == (1, 1)
 
 
 def test_synthetic_cases_are_reproducible_realistic_and_record_their_truth(case_dir):

@@ -11,7 +11,8 @@ Columns (:data:`COLUMNS`; SI, the unit in the name): the case file (``case``: it
 the folder, or as the list file names it), ``sha256`` of its bytes, ``status`` (``solved``,
 ``not_converged`` or ``failed``), ``message``, ``method``, the case's ``name``, per vehicle in
 ``[impact]``'s order its id, impact speed with the 95 % interval (``lo``, ``hi``; none for crash3)
-and, for a synthetic case, the true impact speed from ``[solve.truth]``; ``objective`` (the negative
+and, for a synthetic case, the true impact speed from ``[solve.truth]`` (a fixed partner, an
+``[[objects]]`` barrier or pole, has its id and no speeds); ``objective`` (the negative
 log posterior at the optimum), ``fit_ok`` (no weighted residual beyond 4 sd), ``iterations``,
 ``warnings``, ``wall_time_s`` and ``compile_time_s`` of the case on its worker, the ``structure`` key
 of its group and the ``worker`` (host:pid) that solved it.

@@ -163,12 +163,13 @@ def _solve_case(item: dict[str, Any], method: str) -> dict[str, Any]:
         "structure": item.get("structure", ""),
     }
     for number, vid in enumerate(problem.vehicle_ids, start=1):
-        speed = result.vehicles[vid].impact_speed
         prefix = f"vehicle_{number}"
         row[f"{prefix}_id"] = vid
-        row[f"{prefix}_impact_speed_mps"] = _finite(speed.value)
-        row[f"{prefix}_impact_speed_lo_mps"] = _finite(speed.lo)
-        row[f"{prefix}_impact_speed_hi_mps"] = _finite(speed.hi)
+        # A fixed partner ([[objects]]: a barrier, a pole) has no estimate.
+        speed = result.vehicles[vid].impact_speed if vid in result.vehicles else None
+        row[f"{prefix}_impact_speed_mps"] = _finite(speed.value) if speed is not None else None
+        row[f"{prefix}_impact_speed_lo_mps"] = _finite(speed.lo) if speed is not None else None
+        row[f"{prefix}_impact_speed_hi_mps"] = _finite(speed.hi) if speed is not None else None
         row[f"{prefix}_true_impact_speed_mps"] = true_speed.get(vid)
     return row
 
