@@ -58,18 +58,18 @@ def test_casadi_reports_its_method_and_convergence(casadi_result):
     assert casadi_result.evaluations <= casadi_result.iterations + 2
 
 
-def test_optax_and_casadi_reach_the_same_optimum_within_its_ripples(problem, optax_result, casadi_result):
+def test_optax_and_casadi_reach_the_same_optimum(problem, optax_result, casadi_result):
     assert optax_result.converged and casadi_result.converged
     for vid in problem.vehicle_ids:
         optax_speed = optax_result.vehicles[vid].impact_speed.value
         casadi_speed = casadi_result.vehicles[vid].impact_speed.value
-        # 0.5 % (the issue's agreement). Near the optimum the objective has two shallow minima, the
-        # speeds 0.4 % apart (objective 0.4787 and 0.4690, docs/inverse.md); from the crash3 start
-        # Levenberg-Marquardt ends in the first, IPOPT in the second. 0.5 % holds for either.
+        # 0.5 % (the issue's agreement); measured 0.001 %. Near the optimum the objective has a
+        # shallow second minimum about 0.4 % faster (objective 0.479 against 0.469, from the rest
+        # positions' 0.01 ft rounding and the time step): 0.5 % would not tell them apart, so the
+        # objective is compared too.
         assert casadi_speed == pytest.approx(optax_speed, rel=5e-3), vid
-    # 0.5 sum(r^2) in units of the evidence's variances: the two minima differ by 0.0098 (a
-    # chi-square difference of 0.02).
-    assert casadi_result.objective == pytest.approx(optax_result.objective, abs=0.015)
+    # 0.5 sum(r^2) in units of the evidence's variances; the two minima differ by 1e-2.
+    assert casadi_result.objective == pytest.approx(optax_result.objective, abs=1e-4)
     speeds = [i for i, u in enumerate(problem.unknowns) if u.kind == SPEED_KIND]
     assert np.all(np.isfinite(casadi_result.theta[speeds]))
 

@@ -100,39 +100,12 @@ def test_time_limit_is_reported(accord):
 def test_history_ends_at_the_rest_state(accord):
     history = jax.jit(trajectory, static_argnames="settings")(*accord, settings=Settings())
     rest = rest_jit(*accord, settings=Settings())
-    steps = math.ceil(float(history.rest.time) / 0.01)  # the step that ends after the stop
+    steps = round(float(history.rest.time) / 0.01)
     assert float(history.rest.time) == pytest.approx(float(rest.time))
     np.testing.assert_allclose(history.states[0], accord[3].as_array())
     # The rest state adds the last few millimetres at the stop deceleration to the held state.
     assert abs(float(history.states[steps, 0] - rest.state.x)) < 0.01
     assert float(history.rest.state.heading) == pytest.approx(float(rest.state.heading), abs=1e-12)
-
-
-def test_the_located_stop_has_no_step_sized_jumps(accord):
-    # Separation speeds over a range in which the stop moves through several steps: at the end of
-    # the step the rest jumps where the step count changes; located within the step it does not.
-    vehicle, wheels, scene, initial = accord
-    extra = jnp.linspace(0.0, 0.3, 121)
-
-    def run(speed, settings):
-        start = dataclasses.replace(initial, velocity_x=initial.velocity_x + speed)
-        rest = rest_state_forward(vehicle, wheels, scene, start, settings)
-        return jnp.stack([rest.state.x, rest.state.y, rest.state.heading]), rest.time
-
-    rests = {}
-    for locate in (True, False):
-        settings = Settings(locate_stop=locate)
-        states, times = jax.jit(jax.vmap(lambda v, s=settings: run(v, s)))(extra)
-        rests[locate] = np.asarray(states)
-        if not locate:
-            steps = np.round(np.asarray(times) / 0.01)
-            assert len(set(steps)) >= 2  # the stop crosses a step boundary
-    # Jumps show in the second differences along the line (m, m, rad per point); at the stop the
-    # car moves along y and turns, so y and the heading jump (x by less than its curvature shows).
-    located = np.abs(np.diff(rests[True], 2, axis=0)).max(axis=0)
-    at_step_end = np.abs(np.diff(rests[False], 2, axis=0)).max(axis=0)
-    assert np.all(located[1:] < 0.25 * at_step_end[1:]), (located, at_step_end)
-    assert np.all(located < [5e-5, 5e-5, 1e-5]), located
 
 
 def test_jit_equals_eager_and_fast_loop_equals_differentiable_loop(accord):

@@ -21,7 +21,7 @@ import jax
 import jax.numpy as jnp
 from jax import Array
 
-from invrecon.models.geometry import rotate, safe_norm, unrotate
+from invrecon.models.geometry import rotate, unrotate
 from invrecon.models.tires import forces_at_load, normal_loads, slip_state
 from invrecon.units import MPH, STANDARD_GRAVITY
 from invrecon.vehicle import Vehicle, WheelConditions, pytree
@@ -141,9 +141,6 @@ class Settings:
     load_transfer_passes : extra fixed-point passes of the quasi-static load transfer in each force
         evaluation, each warm-started from the previous Runge-Kutta stage: 0 leaves a lag of one
         stage (first order in dt), 1 is converged to second order (the default).
-    locate_stop : find the instant within the last step at which the stop criteria are met, by
-        interpolation (the default); False takes the end of the step in which they are first met,
-        as EDSMAC4 does, which leaves steps of the size of a step's motion in the rest state.
     """
 
     dt: float = DEFAULT_DT
@@ -151,7 +148,6 @@ class Settings:
     stop_speed: float = 0.25 * MPH
     stop_yaw_rate: float = math.radians(5.0)
     load_transfer_passes: int = 1
-    locate_stop: bool = True
 
     @property
     def max_steps(self) -> int:
@@ -328,35 +324,15 @@ def _at_rest(state, settings: Settings):
     return (speed_squared < settings.stop_speed**2) & (jnp.abs(state[5]) < settings.stop_yaw_rate)
 
 
-def _stop_margin(state, settings: Settings):
-    """g = max(V / V_stop, |r| / r_stop) - 1: negative exactly where the stop criteria hold."""
-    speed = safe_norm(state[3:5])
-    return jnp.maximum(speed / settings.stop_speed, jnp.abs(state[5]) / settings.stop_yaw_rate) - 1.0
-
-
-def _stop_fraction(before, after, settings: Settings):
-    """The fraction of the last step at which the stop margin g crosses zero, linearly interpolated.
-
-    theta = g_0 / (g_0 - g_1) in [0, 1) for g_0 >= 0 > g_1 (the margins before and after the step),
-    so that the stop moves continuously from the end of one step to the start of the next as the
-    inputs change, instead of jumping by a step.
-    """
-    g0, g1 = _stop_margin(before, settings), _stop_margin(after, settings)
-    span = g0 - g1
-    crossed = span > 0.0
-    return jnp.where(crossed, jnp.clip(g0 / jnp.where(crossed, span, 1.0), 0.0, 1.0), 1.0)
-
-
-def _completed(state, transfer, model):
+def _completed(state, transfer, model, passes):
     """Add the small distance and rotation still to go at the stop, at the current deceleration.
 
     At the stop criteria the vehicle still moves at up to ``stop_speed``; under a constant
     deceleration a it travels V|V| / (2a) further (and turns r|r| / (2 alpha)). Adding this makes the
     rest state continuous in the step at which the criteria are met (so finite differences and the
-    time-step study see no jumps of V dt) and removes most of the threshold's bias. The deceleration
-    comes from a converged load transfer, so that it does not depend on the warm start.
+    time-step study see no jumps of V dt) and removes most of the threshold's bias.
     """
-    rate, _ = _derivative(state, transfer, model, INITIAL_TRANSFER_PASSES)
+    rate, _ = _derivative(state, transfer, model, passes)
     speed = jnp.sqrt(state[3] ** 2 + state[4] ** 2 + 1e-12)
     decel = -(rate[3] * state[3] + rate[4] * state[4]) / speed
     decel = jnp.maximum(decel, 0.1 * model.scene.gravity)
@@ -376,7 +352,6 @@ class Rest(NamedTuple):
 
 class _Carry(NamedTuple):
     state: Array
-    previous: Array
     transfer: Array
     steps: Array
     stopped: Array
@@ -385,7 +360,7 @@ class _Carry(NamedTuple):
 def _start(initial: PlanarState, model: _Model, settings: Settings) -> _Carry:
     state = initial.as_array()
     transfer = _initial_transfer(state, model)
-    return _Carry(state, state, transfer, jnp.asarray(0), _at_rest(state, settings))
+    return _Carry(state, transfer, jnp.asarray(0), _at_rest(state, settings))
 
 
 def _advance(carry: _Carry, model: _Model, settings: Settings) -> _Carry:
@@ -394,27 +369,17 @@ def _advance(carry: _Carry, model: _Model, settings: Settings) -> _Carry:
     state, transfer = _rk4_step(
         carry.state, carry.transfer, settings.dt, model, settings.load_transfer_passes
     )
-    previous = jnp.where(moving, carry.state, carry.previous)
     state = jnp.where(moving, state, carry.state)
     transfer = jnp.where(moving, transfer, carry.transfer)
     steps = carry.steps + moving.astype(carry.steps.dtype)
     stopped = carry.stopped | (moving & _at_rest(state, settings))
-    return _Carry(state, previous, transfer, steps, stopped)
+    return _Carry(state, transfer, steps, stopped)
 
 
 def _finish(carry: _Carry, model: _Model, settings: Settings) -> Rest:
-    """The rest: from the stop (located within the last step), plus the motion still to go.
-
-    With ``settings.locate_stop`` the state at the stop is interpolated linearly within the last
-    step, s = s_0 + theta (s_1 - s_0) (:func:`_stop_fraction`), and the time is (n - 1 + theta) dt.
-    """
-    fraction = jnp.asarray(1.0)
-    if settings.locate_stop:
-        # 1 where no step ended in the stop: at rest from the start, or stopped by the time limit.
-        fraction = jnp.where(carry.steps > 0, _stop_fraction(carry.previous, carry.state, settings), 1.0)
-    stop = carry.previous + fraction * (carry.state - carry.previous)
-    final = jnp.where(carry.stopped, _completed(stop, carry.transfer, model), carry.state)
-    return Rest(PlanarState.from_array(final), (carry.steps - 1 + fraction) * settings.dt, carry.stopped)
+    done = _completed(carry.state, carry.transfer, model, settings.load_transfer_passes)
+    final = jnp.where(carry.stopped, done, carry.state)
+    return Rest(PlanarState.from_array(final), carry.steps * settings.dt, carry.stopped)
 
 
 def rest_state(
