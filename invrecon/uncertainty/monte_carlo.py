@@ -27,6 +27,11 @@ DEFAULT_CHUNK = 1024
 """Samples propagated at once: bounds the memory of a batch."""
 
 
+ROUNDING = 1e-12
+"""How far beyond 1 an entry of a correlation matrix may lie by rounding: one computed as
+cov / (sd sd^T) from a covariance has diagonal entries of 1 + 2e-16."""
+
+
 def sample_inputs(
     rng: np.random.Generator,
     samples: int,
@@ -64,7 +69,7 @@ def sample_inputs(
     correlation = np.eye(d) if correlation is None else np.asarray(correlation, dtype=float)
     if correlation.shape != (d, d) or not np.allclose(correlation, correlation.T):
         raise ValueError(f"correlation: a symmetric {d} x {d} matrix is needed")
-    if not np.allclose(np.diag(correlation), 1.0) or np.any(np.abs(correlation) > 1.0):
+    if not np.allclose(np.diag(correlation), 1.0) or np.any(np.abs(correlation) > 1.0 + ROUNDING):
         raise ValueError("correlation: the diagonal must be 1 and every entry within [-1, 1]")
     try:
         factor = np.linalg.cholesky(correlation)
