@@ -79,17 +79,17 @@ def test_bad_correlations_are_refused():
         sample_inputs(np.random.default_rng(0), 10, [0, 0], [1, 1], correlation=[[1, 1.01], [1.01, 1]])
     with pytest.raises(ValueError, match="outside"):
         correlation_matrix(["a", "b"], {"a:b": 1.5})
+    with pytest.raises(ValueError, match="two different factors"):
+        correlation_matrix(["a", "b"], {"a:c": 0.5})
 
 
 def test_a_correlation_from_a_covariance_is_accepted_with_its_rounding():
-    # cov / (sd sd^T) of this fit's covariance has a diagonal entry of 1 + 2.2e-16.
-    covariance = np.array([[1.10123799, -2.11960298], [-2.11960298, 5.72937199]])
-    sd = np.sqrt(np.diag(covariance))
-    correlation = covariance / np.outer(sd, sd)
+    # As cov / (sd sd^T) of the 1986 Taurus free-intercept fit (notebooks/crush_coefficients.py)
+    # comes out under numpy 2.4: a diagonal entry one rounding step above 1.
+    correlation = np.array([[np.nextafter(1.0, 2.0), -0.8438406], [-0.8438406, 1.0]])
+    sd = np.array([1.0494, 2.3936])
     x = sample_inputs(np.random.default_rng(1), 20_000, [4.3, 23.0], sd, correlation=correlation)
     assert np.corrcoef(x.T)[0, 1] == pytest.approx(correlation[0, 1], abs=0.02)
-    with pytest.raises(ValueError, match="two different factors"):
-        correlation_matrix(["a", "b"], {"a:c": 0.5})
 
 
 def test_sweep_json_has_the_keys_of_the_issue(tmp_path):
