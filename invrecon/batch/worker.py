@@ -167,9 +167,10 @@ def _solve_case(item: dict[str, Any], method: str) -> dict[str, Any]:
         row[f"{prefix}_id"] = vid
         # A fixed partner ([[objects]]: a barrier, a pole) has no estimate.
         speed = result.vehicles[vid].impact_speed if vid in result.vehicles else None
-        row[f"{prefix}_impact_speed_mps"] = _finite(speed.value) if speed is not None else None
-        row[f"{prefix}_impact_speed_lo_mps"] = _finite(speed.lo) if speed is not None else None
-        row[f"{prefix}_impact_speed_hi_mps"] = _finite(speed.hi) if speed is not None else None
+        value, lo, hi = (None, None, None) if speed is None else (speed.value, speed.lo, speed.hi)
+        row[f"{prefix}_impact_speed_mps"] = _finite(value)
+        row[f"{prefix}_impact_speed_lo_mps"] = _finite(lo)
+        row[f"{prefix}_impact_speed_hi_mps"] = _finite(hi)
         row[f"{prefix}_true_impact_speed_mps"] = true_speed.get(vid)
     return row
 
