@@ -10,8 +10,10 @@ reads only the (checked) unit, so no arithmetic in a case file is ever evaluated
 from __future__ import annotations
 
 import math
+import os
 import re
 from functools import cache
+from pathlib import Path
 from tokenize import TokenError
 from typing import TYPE_CHECKING
 
@@ -22,10 +24,16 @@ if TYPE_CHECKING:
 @cache
 def registry() -> pint.UnitRegistry:
     """The pint registry, built on first use (importing pint and reading its definitions takes about
-    a third of a second, which ``invrecon --help`` and a case without unit strings do not pay)."""
+    a third of a second, which ``invrecon --help`` and a case without unit strings do not pay).
+
+    Where JAX's persistent compilation cache is switched on by its environment variable (the
+    ``invrecon`` command sets ``JAX_COMPILATION_CACHE_DIR``, :mod:`invrecon.config`), pint keeps its
+    parsed definitions in ``pint/`` beside it: a later process reads them back in about 15 ms instead
+    of parsing them again (about 0.2 s)."""
     import pint
 
-    return pint.UnitRegistry()
+    folder = os.environ.get("JAX_COMPILATION_CACHE_DIR")
+    return pint.UnitRegistry(cache_folder=Path(folder).parent / "pint" if folder else None)
 
 
 STANDARD_GRAVITY = 9.80665

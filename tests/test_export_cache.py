@@ -1,5 +1,6 @@
 """Exported artefacts of the solve's compiled functions: the same answers, from memory or from disk."""
 
+from concurrent.futures import ThreadPoolExecutor
 from typing import NamedTuple
 
 import jax
@@ -67,3 +68,47 @@ def test_a_damaged_artefact_falls_back_to_the_plain_call(folder):
     export_cache._LOADED.clear()
     out = export_cache.exported_call(_model, (2,), tree, weight)
     assert float(out.total) == pytest.approx(2.5 * 14.0)
+
+
+def test_a_prefetched_artefact_is_made_once_and_gives_the_plain_answer(folder, monkeypatch):
+    tree, weight = _arguments()
+    made = []
+    real = export_cache._made
+    monkeypatch.setattr(export_cache, "_made", lambda *a, **k: made.append(a[1]) or real(*a, **k))
+    export_cache.prefetch((_model, (2,), (tree, weight)))
+    out = export_cache.exported_call(_model, (2,), tree, weight)
+    np.testing.assert_array_equal(out.total, _model(2, tree, weight).total)
+    export_cache.exported_call(_model, (2,), tree, weight)
+    assert len(made) == 1
+    assert len(list(folder.glob("*.jax"))) == 1
+
+
+def test_callers_of_one_artefact_in_several_threads_share_one_load(folder, monkeypatch):
+    tree, weight = _arguments()
+    made = []
+    real = export_cache._made
+    monkeypatch.setattr(export_cache, "_made", lambda *a, **k: made.append(a[1]) or real(*a, **k))
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        outs = list(pool.map(lambda _: export_cache.exported_call(_model, (3,), tree, weight), range(4)))
+    assert len(made) == 1
+    for out in outs:
+        np.testing.assert_array_equal(out.total, _model(3, tree, weight).total)
+
+
+def test_prefetch_does_nothing_where_the_cache_is_off(monkeypatch):
+    monkeypatch.setattr(export_cache, "export_dir", lambda: None)
+    monkeypatch.setattr(export_cache, "_LOADED", {})
+    export_cache.prefetch((_model, (2,), _arguments()))
+    assert export_cache._LOADED == {}
+
+
+def test_a_failed_prefetch_leaves_the_call_to_the_plain_function(folder, monkeypatch):
+    def broken(*args, **kwargs):
+        raise RuntimeError("no artefact")
+
+    monkeypatch.setattr(export_cache, "_made", broken)
+    tree, weight = _arguments()
+    export_cache.prefetch((_model, (2,), (tree, weight)))
+    out = export_cache.exported_call(_model, (2,), tree, weight)
+    assert float(out.total) == pytest.approx(2.5 * 14.0)
+    assert list(folder.glob("*.jax")) == []

@@ -464,7 +464,7 @@ def test_the_solve_refuses_a_plot_against_a_fixed_object(tmp_path):
 def at_truth(problem):
     """The prediction and the weighted residuals at the truth, through the solve's own compiled
     function (one compilation for the module: every problem here has the same structure)."""
-    _, _, prediction, r = _at_optimum(problem.structure, problem.known, problem.evidence, problem.truth())
+    _, _, prediction, r, _ = _at_optimum(problem.structure, problem.known, problem.evidence, problem.truth())
     return prediction, dict(zip(problem.residual_names(), np.asarray(r), strict=True))
 
 

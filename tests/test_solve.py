@@ -21,8 +21,8 @@ from invrecon.data.priors import friction_prior, yaw_inertia_prior
 from invrecon.inverse import build_problem, crash3_estimate, predict, residuals, solve_problem
 from invrecon.inverse.crash3 import turn_variants
 from invrecon.inverse.problem import approach_energy
-from invrecon.inverse.result import _screened_starts, laplace_covariance
-from invrecon.inverse.solvers import _distance_to_minimum
+from invrecon.inverse.result import _at_optimum, _screened_starts, laplace_covariance
+from invrecon.inverse.solvers import _distance_to_minimum, difference_jacobian
 from invrecon.units import FOOT, POUND_FORCE, to_si
 from invrecon.workflows.spin_out import simulate_vehicle
 
@@ -95,6 +95,26 @@ def test_noise_free_round_trip_recovers_the_true_speeds(solved):
         speed = solved.vehicles[vid].impact_speed
         assert speed.value == pytest.approx(TRUE_SPEED, rel=0.01)
         assert speed.lo < TRUE_SPEED < speed.hi
+
+
+def test_the_searchs_difference_jacobian_is_forward_modes(solved, problem):
+    # The search differences runs that take the steps of the run at the point (forward mode holds
+    # them too); the intervals use forward mode's Jacobian at the optimum (_at_optimum, compiled by
+    # the solve). Off the optimum as well: 3 % faster on both cars.
+    scale, hi = problem.scale, problem.upper / problem.scale
+    differences = jax.jit(
+        lambda z: difference_jacobian(problem.structure, problem.known, problem.evidence, z, scale, hi)
+    )
+    for theta in (solved.theta, solved.theta * np.where(np.arange(len(solved.theta)) < 2, 1.03, 1.0)):
+        theta = jnp.asarray(theta)
+        _, _, _, r, exact = _at_optimum(problem.structure, problem.known, problem.evidence, theta)
+        np.testing.assert_allclose(
+            r, residuals(problem.structure, problem.known, problem.evidence, theta), atol=1e-10
+        )
+        J = np.asarray(differences(theta / scale)) / np.asarray(scale)[None, :]
+        largest = np.max(np.abs(exact), axis=0)
+        assert np.all(largest > 0)
+        assert np.max(np.abs(J - exact) / largest) < 1e-5
 
 
 def test_delta_v_and_pdof_reproduce_the_worksheet(solved):

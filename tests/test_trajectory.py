@@ -16,6 +16,7 @@ from invrecon.models.trajectory import (
     friction_at,
     rest_state,
     rest_state_forward,
+    rest_states_following,
     separation_state,
     trajectory,
 )
@@ -138,6 +139,29 @@ def test_vmap_over_parameter_sets_equals_the_loop(accord):
     np.testing.assert_allclose(np.asarray(batched), loop, rtol=1e-12, atol=1e-12)
     # More friction, shorter slide.
     assert float(jnp.hypot(batched[0, 0], batched[0, 1])) > float(jnp.hypot(batched[2, 0], batched[2, 1]))
+
+
+def test_following_runs_take_the_first_runs_steps(accord):
+    vehicle, wheels, scene, initial = accord
+    frictions = jnp.array([0.70, 0.60, 0.80])
+
+    def batch(tree):
+        return jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (3, *jnp.shape(a))), tree)
+
+    scenes = dataclasses.replace(batch(scene), friction=frictions)
+    following = jax.jit(rest_states_following)(batch(vehicle), batch(wheels), scenes, batch(initial))
+    alone = [fast_jit(vehicle, wheels, dataclasses.replace(scene, friction=mu), initial) for mu in frictions]
+    # The first run is the run alone; the others stop when it stops, at its time.
+    np.testing.assert_allclose(
+        following.state.as_array()[0], alone[0].state.as_array(), rtol=1e-12, atol=1e-12
+    )
+    assert np.all(np.asarray(following.time) == float(alone[0].time))
+    assert bool(np.all(np.asarray(following.stopped)))
+    assert float(alone[1].time) > float(alone[0].time) > float(alone[2].time)
+    # Lower friction, longer slide: the held run is short of its own rest, the other went on.
+    distance = np.hypot(*np.asarray(following.state.as_array())[:, :2].T)
+    own = [float(np.hypot(*np.asarray(a.state.as_array())[:2])) for a in alone]
+    assert own[2] < distance[2] and distance[1] < own[1]
 
 
 def test_friction_zone_blends_across_its_edge():

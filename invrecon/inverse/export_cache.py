@@ -7,6 +7,12 @@ on every run. An exported function is its lowered StableHLO: read back, it only 
 which the compilation cache then answers. So :func:`exported_call` keeps one artefact per function,
 static arguments, argument shapes and version of the code, next to the compilation cache.
 
+Even answered by the cache, compiling a large artefact reads its machine code back, which takes
+about 0.2 s per MB on a CPU core (the forward-mode Jacobian at the solve's optimum, its largest, about
+2 s). Each
+is compiled once per process and kept; :func:`prefetch` starts that in a background thread, so that
+the caller can do other work meanwhile.
+
 It is on where the compilation cache is on (the ``invrecon`` command; a library user by
 :func:`invrecon.config.enable_compilation_cache`), and a plain call otherwise. Any failure to
 export, write or read an artefact falls back to the plain call: the cache can only save time.
@@ -19,14 +25,16 @@ import os
 import pickle
 import tempfile
 import threading
+from concurrent.futures import Future
 from functools import cache
 from pathlib import Path
 
 import jax
-import jax.numpy as jnp
+import numpy as np
 
 _LOCK = threading.Lock()
-_LOADED: dict[str, tuple] = {}
+_LOADED: dict[str, Future] = {}
+"""Per key, the compiled exported function and its output tree (or the failure to make them)."""
 
 
 @cache
@@ -62,16 +70,51 @@ def exported_call(fun, static: tuple, *args):
     folder = export_dir()
     if folder is None:
         return fun(*static, *args)
-    leaves, treedef = jax.tree_util.tree_flatten(args)
-    leaves = [jnp.asarray(leaf) for leaf in leaves]
-    avals = tuple((leaf.shape, str(leaf.dtype)) for leaf in leaves)
-    key = _key(fun, static, treedef, avals)
     try:
-        exported, out_tree = _artefact(folder, key, fun, static, treedef, leaves)
-        return jax.tree_util.tree_unflatten(out_tree, exported.call(*leaves))
+        key, leaves, treedef = _flattened(fun, static, args)
+        compiled, out_tree = _loaded(folder, key, fun, static, treedef, leaves)
+        return jax.tree_util.tree_unflatten(out_tree, compiled(*leaves))
     except Exception:
         # Whatever went wrong with the artefact, the plain call gives the answer (or the real error).
         return fun(*static, *args)
+
+
+def prefetch(*calls: tuple) -> threading.Thread | None:
+    """Start reading (or exporting) and compiling the artefacts of ``calls``, each a tuple
+    ``(fun, static, args)`` as :func:`exported_call` takes them, one after the other in a background
+    thread, so that a later :func:`exported_call` with arguments of the same shapes finds each ready;
+    nothing where the compilation cache is off.
+
+    Reading a large compiled function back from the cache takes seconds (the forward-mode Jacobian
+    at the solve's optimum: about 2 s on a CPU core); started while the caller does other work (the
+    crash3 estimate before the search), it costs the caller nothing where a core is free. A failure
+    is left to the later call, which then makes the plain call. Returns the thread (join it before
+    the process ends), or None.
+    """
+    folder = export_dir()
+    if folder is None:
+        return None
+
+    def load_all() -> None:
+        for fun, static, args in calls:
+            try:
+                key, leaves, treedef = _flattened(fun, static, args)
+            except Exception:
+                continue
+            _loaded(folder, key, fun, static, treedef, leaves, quiet=True)
+
+    thread = threading.Thread(target=load_all, daemon=True)
+    thread.start()
+    return thread
+
+
+def _flattened(fun, static: tuple, args: tuple):
+    """The artefact's key, the argument leaves (committed arrays, never weakly typed, so that the
+    compiled function accepts them) and their tree."""
+    leaves, treedef = jax.tree_util.tree_flatten(args)
+    leaves = [jax.device_put(np.asarray(leaf)) for leaf in leaves]
+    avals = tuple((leaf.shape, str(leaf.dtype)) for leaf in leaves)
+    return _key(fun, static, treedef, avals), leaves, treedef
 
 
 def _key(fun, static: tuple, treedef, avals) -> str:
@@ -90,20 +133,40 @@ def _key(fun, static: tuple, treedef, avals) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def _artefact(folder: Path, key: str, fun, static: tuple, treedef, leaves):
-    """The exported function and its output tree: from memory, from disk, or exported and written."""
+def _loaded(folder: Path, key: str, fun, static: tuple, treedef, leaves, quiet: bool = False):
+    """The compiled exported function and its output tree, made once per process and key.
+
+    The first caller of a key makes it (:func:`_made`); a caller of the same key meanwhile, in
+    another thread, waits for that one rather than make it again. ``quiet``: a failure is kept for the
+    callers instead of raised (a background :func:`prefetch`).
+    """
     with _LOCK:
-        if key in _LOADED:
-            return _LOADED[key]
-        path = folder / f"{key}.jax"
-        if path.is_file():
-            exported_bytes, out_tree = pickle.loads(path.read_bytes())
-            loaded = (jax.export.deserialize(bytearray(exported_bytes)), out_tree)
-        else:
-            loaded = _export(fun, static, treedef, leaves)
-            _write(path, pickle.dumps((bytes(loaded[0].serialize()), loaded[1])))
-        _LOADED[key] = loaded
-        return loaded
+        entry = _LOADED.get(key)
+        owner = entry is None
+        if owner:
+            entry = _LOADED[key] = Future()
+    if owner:
+        try:
+            entry.set_result(_made(folder, key, fun, static, treedef, leaves))
+        except Exception as err:
+            entry.set_exception(err)
+    if quiet:
+        return None
+    return entry.result()
+
+
+def _made(folder: Path, key: str, fun, static: tuple, treedef, leaves):
+    """Read the artefact from disk, or export it and write it; then compile it (which the
+    compilation cache answers where an earlier process compiled it)."""
+    path = folder / f"{key}.jax"
+    if path.is_file():
+        exported_bytes, out_tree = pickle.loads(path.read_bytes())
+        exported = jax.export.deserialize(bytearray(exported_bytes))
+    else:
+        exported, out_tree = _export(fun, static, treedef, leaves)
+        _write(path, pickle.dumps((bytes(exported.serialize()), out_tree)))
+    shapes = [jax.ShapeDtypeStruct(leaf.shape, leaf.dtype) for leaf in leaves]
+    return jax.jit(exported.call).lower(*shapes).compile(), out_tree
 
 
 def _export(fun, static: tuple, treedef, leaves):

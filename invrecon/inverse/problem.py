@@ -1,7 +1,7 @@
 """The inverse problem of a case: named unknowns with bounds and priors, the forward chain, residuals.
 
 The forward chain (DESIGN.md): unknowns theta -> planar impact mechanics (Brach; seed 002 Appendix A)
--> each vehicle's separation state -> trajectory to rest (:func:`rest_state_forward`, forward-mode
+-> each vehicle's separation state -> trajectory to rest (:func:`rest_states_following`, forward-mode
 differentiable) -> rest residuals; the normal (crush) energy loss of the impact against the CRASH3
 crush energy of the measured profiles (seed 001, eqs. 2 to 5, 34) -> energy residual; event-data-
 recorder readings -> their residuals; priors -> prior residuals. Each residual is weighted by its
@@ -35,7 +35,7 @@ from invrecon.data.priors import (
 )
 from invrecon.models.geometry import rotate, unrotate
 from invrecon.models.impact import ImpactVehicle, PlanarImpact, planar_impact
-from invrecon.models.trajectory import PlanarState, Scene, Settings, rest_state_forward
+from invrecon.models.trajectory import PlanarState, Scene, Settings, rest_states_following
 from invrecon.units import STANDARD_GRAVITY, to_si
 from invrecon.vehicle import Vehicle, WheelConditions, pytree
 from invrecon.workflows.damage import analyse_case, analyse_vehicle, impact_centres
@@ -310,33 +310,45 @@ def predict(structure: Structure, known: Known, theta: Array) -> Prediction:
     the structure simulates no trajectory), whether each stopped, the stiffness scale of each
     vehicle's crush profile [-] (2,), the impact speeds [m/s] (2,) and the restitution [-].
     """
-    p, impact = impact_at(structure, known, theta)
-    separation = separation_states(known, impact)
-    if not structure.trajectories:
-        rest_array = jnp.stack([separation.x, separation.y, separation.heading], axis=-1)
-        stopped = jnp.ones(2, dtype=bool)
-        return Prediction(
-            impact, separation, rest_array, stopped, p["stiffness"], p["speed"], p["restitution"]
-        )
-    vehicles, wheels, scene = spin_out_inputs(known, p)
+    return jax.tree_util.tree_map(lambda a: a[0], predict_following(structure, known, theta[None, :]))
 
-    def one(vehicle, wheel, initial):
-        return rest_state_forward(vehicle, wheel, scene, initial, structure.settings)
 
-    if structure.fixed_partner is None:
-        rest = jax.vmap(one)(vehicles, wheels, separation)
-        rest_array = jnp.stack([rest.state.x, rest.state.y, rest.state.heading], axis=-1)
-        stopped = rest.stopped
-    else:
-        # One vehicle against a fixed object: only the vehicle runs to rest; the object stays.
-        moving = 1 - structure.fixed_partner
-        rest = one(
-            *(jax.tree_util.tree_map(lambda a: a[moving], tree) for tree in (vehicles, wheels, separation))
-        )
-        at_impact = jnp.stack([separation.x, separation.y, separation.heading], axis=-1)
-        rest_array = at_impact.at[moving].set(jnp.stack([rest.state.x, rest.state.y, rest.state.heading]))
-        stopped = jnp.ones(2, dtype=bool).at[moving].set(rest.stopped)
-    return Prediction(impact, separation, rest_array, stopped, p["stiffness"], p["speed"], p["restitution"])
+def predict_following(structure: Structure, known: Known, thetas: Array) -> Prediction:
+    """:func:`predict` at each row of ``thetas`` (m, n), each vehicle's spin-outs taking the steps of
+    its spin-out at the first row (:func:`invrecon.models.trajectory.rest_states_following`); every
+    field has a leading axis of m. With one row this is :func:`predict`.
+    """
+
+    def to_separation(theta):
+        p, impact = impact_at(structure, known, theta)
+        # A structure without trajectories may lack the spin-out data.
+        inputs = spin_out_inputs(known, p) if structure.trajectories else None
+        return p, impact, separation_states(known, impact), inputs
+
+    p, impact, separation, inputs = jax.vmap(to_separation)(thetas)
+    rest = jnp.stack([separation.x, separation.y, separation.heading], axis=-1)
+    stopped = jnp.ones((thetas.shape[0], 2), dtype=bool)
+    if structure.trajectories:
+        vehicles, wheels, scenes = inputs
+
+        def runs(vehicle, wheel, initial):
+            return rest_states_following(vehicle, wheel, scenes, initial, structure.settings)
+
+        def slot(tree, i):
+            return jax.tree_util.tree_map(lambda a: a[:, i], tree)
+
+        if structure.fixed_partner is None:
+            # Both vehicles in one loop (vmapped over the slot axis 1), which runs until both stop.
+            ran = jax.vmap(runs, in_axes=1, out_axes=1)(vehicles, wheels, separation)
+            rest = jnp.stack([ran.state.x, ran.state.y, ran.state.heading], axis=-1)
+            stopped = ran.stopped
+        else:
+            # One vehicle against a fixed object: only the vehicle runs to rest; the object stays.
+            moving = 1 - structure.fixed_partner
+            ran = runs(slot(vehicles, moving), slot(wheels, moving), slot(separation, moving))
+            rest = rest.at[:, moving].set(jnp.stack([ran.state.x, ran.state.y, ran.state.heading], axis=-1))
+            stopped = stopped.at[:, moving].set(ran.stopped)
+    return Prediction(impact, separation, rest, stopped, p["stiffness"], p["speed"], p["restitution"])
 
 
 def _angle_difference(predicted: Array, measured: Array) -> Array:
@@ -433,6 +445,15 @@ def residuals_from_prediction(
 def residuals(structure: Structure, known: Known, evidence: Evidence, theta: Array) -> Array:
     """The weighted residuals r(theta); the negative log posterior is 0.5 * sum(r^2) + const."""
     return residuals_from_prediction(structure, evidence, theta, predict(structure, known, theta))
+
+
+def residuals_following(structure: Structure, known: Known, evidence: Evidence, thetas: Array) -> Array:
+    """:func:`residuals` at each row of ``thetas`` (m, n), the spin-outs taking the steps of those at
+    the first row (:func:`predict_following`); shape (m, number of residuals)."""
+    prediction = predict_following(structure, known, thetas)
+    return jax.vmap(lambda theta, one: residuals_from_prediction(structure, evidence, theta, one))(
+        thetas, prediction
+    )
 
 
 def residual_names(vehicle_ids: tuple[str, str], unknown_names: tuple[str, ...]) -> list[str]:

@@ -13,16 +13,17 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from functools import partial
 
 import jax
 import jax.numpy as jnp
 import numpy as np
-from scipy.stats import chi2, qmc
+from scipy.special import chdtrc
 
 from invrecon.inverse.crash3 import Crash3Estimate, crash3_estimate, turn_variants
-from invrecon.inverse.export_cache import exported_call
+from invrecon.inverse.export_cache import exported_call, prefetch
 from invrecon.inverse.problem import (
     LARGE_RESIDUAL,
     PENALTY_RESIDUALS,
@@ -32,7 +33,13 @@ from invrecon.inverse.problem import (
     predict,
     residuals_from_prediction,
 )
-from invrecon.inverse.solvers import STOP_REASONS, LeastSquaresResult, objective_batch, solve_starts
+from invrecon.inverse.solvers import (
+    STOP_REASONS,
+    LeastSquaresResult,
+    least_squares_jit,
+    objective_batch,
+    solve_starts,
+)
 from invrecon.models.geometry import unrotate
 from invrecon.models.impact import clock_direction
 from invrecon.units import STANDARD_GRAVITY
@@ -138,7 +145,7 @@ def misfit_summary(residuals: dict[str, float], unknowns: int) -> Misfit:
         residuals=len(residuals),
         degrees_of_freedom=dof,
         chi_square=chi_square,
-        p_value=float(chi2.sf(chi_square, dof)) if dof > 0 else None,
+        p_value=float(chdtrc(dof, chi_square)) if dof > 0 else None,
         largest=largest,
         largest_value=None if largest is None else float(residuals[largest]),
     )
@@ -230,12 +237,20 @@ def _derived(structure, known, evidence, theta):
 
 @partial(jax.jit, static_argnums=0)
 def _at_optimum(structure, known, evidence, theta):
-    """Derived quantities and their Jacobian (delta method), the prediction and the residuals."""
+    """Derived quantities and their Jacobian (delta method), the prediction, the residuals and their
+    Jacobian in forward mode (the exact one, for the intervals)."""
     values = _derived(structure, known, evidence, theta)
     jacobian = jax.jacfwd(_derived, argnums=3)(structure, known, evidence, theta)
-    prediction = predict(structure, known, theta)
-    r = residuals_from_prediction(structure, evidence, theta, prediction)
-    return values, jacobian, prediction, r
+
+    def chain(t):
+        prediction = predict(structure, known, t)
+        return residuals_from_prediction(structure, evidence, t, prediction), prediction
+
+    # One pass of the spin-outs gives the prediction, the residuals and their tangents.
+    basis = jnp.eye(theta.shape[0], dtype=theta.dtype)
+    (r, prediction), (columns, _) = jax.vmap(lambda v: jax.jvp(chain, (theta,), (v,)))(basis)
+    first = jax.tree_util.tree_map(lambda a: a[0], (r, prediction))
+    return values, jacobian, first[1], first[0], columns.T
 
 
 _DERIVED = ("speed", "delta_v", "dv_long", "dv_lat", "pdof", "ees", "vx", "vy", "yaw_rate", "separation")
@@ -290,9 +305,23 @@ def solve_problem(problem: Problem, method: str = "optax") -> Result:
     crash3 estimate and a spread of speeds; ``casadi``: IPOPT on the same objective with JAX's exact
     gradient (:func:`invrecon.inverse.casadi_solver.solve_casadi`), from the crash3 estimate only;
     ``crash3``: the closed-form estimate alone (no intervals).
+
+    Where the compilation cache is on (:mod:`invrecon.config`), the compiled search and interval
+    functions are read back in a background thread while the crash3 estimate runs
+    (:func:`invrecon.inverse.export_cache.prefetch`).
     """
     if method not in METHODS:
         raise ValueError(f"--method = {method!r}: use one of {', '.join(METHODS)}")
+    loading = _prefetch(problem, method) if method != "crash3" else None
+    try:
+        return _solve(problem, method)
+    finally:
+        # A solve that ends early (an error) leaves no load running into the interpreter's exit.
+        if loading is not None:
+            loading.join()
+
+
+def _solve(problem: Problem, method: str) -> Result:
     estimate = None
     crash3_note = ""
     try:
@@ -323,7 +352,6 @@ def solve_problem(problem: Problem, method: str = "optax") -> Result:
     eligible = converged | (np.arange(len(objectives)) == 0) if converged.any() else np.ones_like(converged)
     best = int(order[np.argmax(eligible[order])])
     theta = np.asarray(batch.theta[best])
-    jacobian = np.asarray(batch.jacobian[best])
     ok = bool(converged[best])
     objective = float(objectives[best])
     iterations = int(batch.iterations[best])
@@ -352,13 +380,33 @@ def solve_problem(problem: Problem, method: str = "optax") -> Result:
         if not converged[k] and objectives[k] < objective
     ]
     result = _assemble(
-        problem, method, ok, message, theta, jacobian, objective, basins, estimate, iterations, evaluations
+        problem, method, ok, message, theta, objective, basins, estimate, iterations, evaluations
     )
     if ok and lower_points:
         result = dataclasses.replace(
             result, warnings=(*result.warnings, "below the reported optimum: " + "; ".join(lower_points))
         )
     return result
+
+
+def _prefetch(problem: Problem, method: str) -> threading.Thread | None:
+    """Load the compiled functions the search and the intervals will call (:func:`prefetch`), one
+    after the other in a background thread, while the crash3 estimate runs: the Levenberg-Marquardt
+    loop, then the quantities and the exact Jacobian at the optimum, then the objectives of the
+    turn-count seeds (which the screening, if it comes first, loads itself beside the others)."""
+    theta = np.asarray(problem.start, dtype=float)
+    fixed = (problem.known, problem.evidence)
+    optimum = (_at_optimum, (problem.structure,), (*fixed, theta))
+    if method != "optax":
+        return prefetch(optimum)
+    bounds = (problem.lower, problem.upper, problem.scale)
+    limit = np.asarray(problem.case.solve.max_iterations)
+    seeds = np.repeat(theta[None, :], TURN_ROWS, axis=0)
+    return prefetch(
+        (least_squares_jit, (problem.structure,), (*fixed, theta, *bounds, limit)),
+        optimum,
+        (objective_batch, (problem.structure,), (*fixed, seeds)),
+    )
 
 
 def _casadi_result(problem, start, speed_slots, estimate, crash3_note) -> Result:
@@ -381,7 +429,6 @@ def _casadi_result(problem, start, speed_slots, estimate, crash3_note) -> Result
         ok,
         message,
         out.theta,
-        out.jacobian,
         out.objective,
         basins,
         estimate,
@@ -477,7 +524,7 @@ def _rescued(problem: Problem, batch: LeastSquaresResult) -> LeastSquaresResult:
     for i, unknown in enumerate(problem.unknowns):
         if unknown.kind == SPEED_KIND:
             low[i], high[i] = lower[i], upper[i]
-    unit = qmc.Sobol(len(lower), scramble=False).random(RESCUE_SCREEN * SCREEN_POINTS)
+    unit = _sobol(len(lower), RESCUE_SCREEN * SCREEN_POINTS)
     points = low + unit * (high - low)
     objectives = np.concatenate([_objectives(problem, part) for part in np.split(points, RESCUE_SCREEN)])
     seeds = points[np.argsort(np.where(np.isfinite(objectives), objectives, np.inf))[:RESCUE_STARTS]]
@@ -512,7 +559,7 @@ def _screened_starts(
     chosen = [turned[k] for k in 1 + np.argsort(objectives[1:]) if objectives[k] <= threshold][:count]
     if len(chosen) == count:
         return np.array(chosen)
-    unit = qmc.Sobol(len(speed_slots), scramble=False).random(SCREEN_POINTS)
+    unit = _sobol(len(speed_slots), SCREEN_POINTS)
     screened = np.repeat(start[None, :], SCREEN_POINTS, axis=0)
     screened[:, speed_slots] = lower[speed_slots] + unit * (upper[speed_slots] - lower[speed_slots])
     objectives = _objectives(problem, screened)
@@ -525,6 +572,16 @@ def _screened_starts(
     return np.array(chosen).reshape(-1, len(start))
 
 
+def _sobol(dimensions: int, count: int) -> np.ndarray:
+    """The first ``count`` points of the unscrambled Sobol sequence in the unit cube, (count, dimensions).
+
+    ``scipy.stats`` is imported here, on first use: importing it costs most of a second, which a
+    solve whose first start fits does not pay."""
+    from scipy.stats import qmc
+
+    return qmc.Sobol(dimensions, scramble=False).random(count)
+
+
 def _objectives(problem: Problem, points: np.ndarray) -> np.ndarray:
     values = exported_call(
         objective_batch, (problem.structure,), problem.known, problem.evidence, jnp.asarray(points)
@@ -532,13 +589,11 @@ def _objectives(problem: Problem, points: np.ndarray) -> np.ndarray:
     return np.asarray(values)
 
 
-def _assemble(
-    problem, method, ok, message, theta, jacobian, objective, basins, estimate, iterations, evaluations
-):
-    cov, warnings = laplace_covariance(problem, jacobian)
-    values, G, prediction, r = exported_call(
+def _assemble(problem, method, ok, message, theta, objective, basins, estimate, iterations, evaluations):
+    values, G, prediction, r, jacobian = exported_call(
         _at_optimum, (problem.structure,), problem.known, problem.evidence, jnp.asarray(theta)
     )
+    cov, warnings = laplace_covariance(problem, jacobian)
     derived = _estimates(np.asarray(values), cov, np.asarray(G))
     per = {name: derived[2 * k : 2 * k + 2] for k, name in enumerate(_DERIVED)}
     residual_map = _active_residual_map(problem, r)

@@ -1,9 +1,12 @@
 """Solver of the inverse problem: optax + Levenberg-Marquardt (pure, vmappable).
 
 It minimises the negative log posterior ``0.5 * sum(r(theta)^2)`` of
-:func:`invrecon.inverse.problem.residuals`, inside the unknowns' bounds. Derivatives are JAX's, in
-forward mode: the Jacobian of the residual vector is one ``jvp`` per unknown, batched with ``vmap``
-(the trajectory's ``while_loop`` is forward-mode differentiable; the unknowns and residuals are few).
+:func:`invrecon.inverse.problem.residuals`, inside the unknowns' bounds. The search's Jacobian is
+forward differences along the spin-outs' steps (:func:`difference_jacobian`: the runs at the
+perturbed unknowns take the steps of the run at the point, as forward mode holds them), where the
+problem simulates spin-outs, and JAX's forward mode otherwise (one ``jvp`` per unknown, batched with
+``vmap``); the Jacobian of the intervals is forward mode's at the optimum
+(:mod:`invrecon.inverse.result`).
 
 :func:`least_squares` is a pure function of (evidence, start): :data:`ADAM_STEPS` Adam step (optax) on
 the scaled unknowns, then a projected Levenberg-Marquardt loop (``lax.while_loop``) with Nielsen's
@@ -32,11 +35,18 @@ import optax
 from jax import Array
 
 from invrecon.inverse.export_cache import exported_call
-from invrecon.inverse.problem import Evidence, Known, Problem, Structure, residuals
+from invrecon.inverse.problem import Evidence, Known, Problem, Structure, residuals, residuals_following
 
 ADAM_STEPS = 1
 """Adam steps before Levenberg-Marquardt (each costs one residual-and-Jacobian evaluation; more
 than one moves a good start about and costs Levenberg-Marquardt iterations afterwards)."""
+
+DIFFERENCE_STEP = 1e-8
+"""Forward-difference step of the search's Jacobian (:func:`difference_jacobian`), relative to
+``1 + |z|`` on the unknowns scaled by their typical uncertainty. The differences' error falls in
+proportion to it down to this step on the intersection case (1e-3 of the largest entry of each
+column at 1e-5, 1e-6 at 1e-8), where the rounding of the residuals (about 1e-13) is still far
+below."""
 
 ADAM_LEARNING_RATE = 0.05
 """Adam step size on the scaled unknowns (one unit = the unknown's typical uncertainty)."""
@@ -106,10 +116,12 @@ class LeastSquaresResult(NamedTuple):
     theta : [SI] the unknowns at the optimum.
     objective : [-] 0.5 * sum(r^2) there.
     residuals : [-] the weighted residuals there.
-    jacobian : [1/SI] d r / d theta there.
+    jacobian : [1/SI] d r / d theta there, as the search used it (:func:`difference_jacobian`
+        where the problem simulates spin-outs).
     iterations : Levenberg-Marquardt iterations.
-    evaluations : residual-and-Jacobian evaluations (each one forward pass plus one tangent per
-        unknown): at the start and at each accepted point (under ``vmap``, at every trial).
+    evaluations : residual-and-Jacobian evaluations (one batch of n + 1 runs, or one forward pass
+        plus one tangent per unknown): at the start and at each accepted point (under ``vmap``, at
+        every trial).
     converged : whether a stopping rule of convergence was met before the iteration limit (gradient,
         EDM, or near a stationary point a small step or a stalled cost; :data:`STOP_REASONS`).
     residual_evaluations : evaluations of the residuals alone (the rejected trials).
@@ -135,6 +147,26 @@ def residuals_and_jacobian(fun, x: Array) -> tuple[Array, Array]:
     basis = jnp.eye(x.shape[0], dtype=x.dtype)
     values, columns = jax.vmap(lambda v: jax.jvp(fun, (x,), (v,)))(basis)
     return values[0], columns.T
+
+
+def difference_jacobian(
+    structure: Structure, known: Known, evidence: Evidence, z: Array, scale: Array, hi: Array
+) -> Array:
+    """d r / d z at the scaled unknowns ``z`` (theta = z * scale) by forward differences along the
+    spin-outs' steps at z: one batch of n + 1 runs in one loop, where the runs at
+    ``z + h_k e_k`` take the steps of the run at z (:func:`invrecon.inverse.problem.residuals_following`).
+
+    Holding the steps is what forward mode does too, so the differences converge to the forward-mode
+    Jacobian (relative error about :data:`DIFFERENCE_STEP` times the curvature: 1e-6 on the
+    intersection case, ``tests/test_solve.py``), without the kinks that a separate stop of each run
+    would put in them, at about a seventh of its cost (``benchmarks/solve.py``). The step
+    ``h_k = DIFFERENCE_STEP (1 + |z_k|)`` goes down where it would pass the upper bound ``hi``.
+    """
+    h = DIFFERENCE_STEP * (1.0 + jnp.abs(z))
+    h = jnp.where(z + h > hi, -h, h)
+    runs = jnp.concatenate([z[None, :], z[None, :] + jnp.diag(h)]) * scale[None, :]
+    r = residuals_following(structure, known, evidence, runs)
+    return ((r[1:] - r[0]) / h[:, None]).T
 
 
 def _distance_to_minimum(gradient: Array, J: Array) -> Array:
@@ -211,6 +243,13 @@ def least_squares(
     def fun(z):
         return residuals(structure, known, evidence, z * scale)
 
+    def jacobian(z):
+        # Spin-outs make the forward-mode Jacobian about 15 residual evaluations; differences along
+        # their steps cost about 2 (:func:`difference_jacobian`). Without them it is cheap.
+        if structure.trajectories:
+            return difference_jacobian(structure, known, evidence, z, scale, hi)
+        return residuals_and_jacobian(fun, z)[1]
+
     z0 = jnp.clip(start / scale, lo, hi)
     n_r = jax.eval_shape(fun, z0).shape[0]
     state = _LMState(
@@ -245,7 +284,7 @@ def least_squares(
         rho = (s.cost - c_t) / jnp.maximum(s.predicted, 1e-300)
         lm_accept = jnp.isfinite(c_t) & (c_t < s.cost) & (rho > 0)
         accept = jnp.where(in_lm, lm_accept, c_t < s.cost)
-        J = jax.lax.cond(accept, lambda: residuals_and_jacobian(fun, s.trial)[1], lambda: s.J)
+        J = jax.lax.cond(accept, lambda: jacobian(s.trial), lambda: s.J)
         z, r, cost = (jnp.where(accept, new, old) for new, old in ((s.trial, s.z), (r_t, s.r), (c_t, s.cost)))
         damping, nu = _nielsen_damping(s.damping, s.nu, rho, in_lm, lm_accept)
 

@@ -38,6 +38,7 @@ from invrecon.models.trajectory import (
     Settings,
     rest_state,
     rest_state_forward,
+    rest_states_following,
     separation_state,
 )
 
@@ -63,6 +64,7 @@ __all__ = [
     "planar_impact",
     "rest_state",
     "rest_state_forward",
+    "rest_states_following",
     "separation_state",
     "spin2_separation",
     "uniform_crush_energy",

@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import jax
 import jax.numpy as jnp
 from jax import Array
 
@@ -380,6 +381,11 @@ def _impact_geometry(vehicle1: ImpactVehicle, vehicle2: ImpactVehicle, crush_pla
     return arms, normal, tangent, approach, inverse
 
 
+_impact_geometry_compiled = jax.jit(_impact_geometry)
+""":func:`_impact_geometry` compiled as one function, for the checks outside ``jit``: evaluated operation
+by operation, it would compile each of them (about 30, a few ms each)."""
+
+
 def critical_impulse_ratio(vehicle1: ImpactVehicle, vehicle2: ImpactVehicle, crush_plane_angle, restitution):
     """The impulse ratio mu0 at which the impact centres reach a common tangential velocity.
 
@@ -614,7 +620,7 @@ def validate_planar_impact(
                 validate_impact_centre(vehicle.impact_centre, *outline)
             except ValueError as err:
                 raise ValueError(f"{field}.{err}") from None
-    _, _, _, approach, _ = _impact_geometry(vehicle1, vehicle2, crush_plane_angle)
+    _, _, _, approach, _ = _impact_geometry_compiled(vehicle1, vehicle2, crush_plane_angle)
     vn = float(approach[0])
     if not vn < 0.0:
         raise ValueError(

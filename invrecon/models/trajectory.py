@@ -6,9 +6,11 @@ four wheels (``invrecon.models.tires``) with static and quasi-static load transf
 aerodynamic drag and steer are included. Integration is fixed-step fourth-order Runge-Kutta inside
 ``jit``, to rest by EDSMAC4's stop criteria (speed and yaw rate below thresholds) or a time limit.
 
-Two loops share one step: :func:`rest_state` runs a scan over chunks of steps whose remaining chunks
+The loops share one step: :func:`rest_state` runs a scan over chunks of steps whose remaining chunks
 are skipped once the vehicle has stopped, so that it is reverse-mode differentiable (``jax.grad``);
-:func:`rest_state_forward` runs a ``while_loop`` (forward-mode only) for batches under ``vmap``.
+:func:`rest_state_forward` runs a ``while_loop`` (forward-mode only) for batches under ``vmap``;
+:func:`rest_states_following` runs a batch whose runs all take the first one's steps (for
+differences without the kinks of separate stops).
 """
 
 from __future__ import annotations
@@ -448,6 +450,46 @@ def rest_state_forward(
     start = _start(initial, model, settings)
     carry = jax.lax.while_loop(moving, advance, start)
     return _finish(carry, model, settings)
+
+
+def rest_states_following(
+    vehicles: Vehicle,
+    wheels: WheelConditions,
+    scenes: Scene,
+    initials: PlanarState,
+    settings: Settings = Settings(),
+) -> Rest:
+    """Runs to rest that all take the steps of the first one (leading axis: the runs).
+
+    Every run steps while the first one moves and stops when it stops (its stop criteria, or the
+    time limit); each then adds its own remaining distance (:func:`_completed`). With a single run
+    this is :func:`rest_state_forward`. Runs whose inputs differ from the first one's by ``h``
+    differ in their rest states by ``h`` times the derivative that forward mode gives (which also
+    holds the number of steps), so differences of such runs are a Jacobian without the kinks of
+    separate stops (the solve's, docs/inverse.md).
+
+    Parameters
+    ----------
+    vehicles, wheels, scenes, initials : the inputs of each run, each leaf with a leading axis of runs.
+    settings : step, time limit and stop criteria (static), the same for all runs.
+
+    Returns
+    -------
+    :class:`Rest` of each run (leading axis of runs); every run's ``time`` and ``stopped`` are the
+    first run's.
+    """
+    models = jax.vmap(_prepare)(vehicles, wheels, scenes)
+    advance = jax.vmap(_advance, in_axes=(0, 0, None))
+
+    def followed(carry: _Carry) -> _Carry:
+        return carry._replace(stopped=jnp.broadcast_to(carry.stopped[0], carry.stopped.shape))
+
+    def moving(carry):
+        return ~carry.stopped[0] & (carry.steps[0] < settings.max_steps)
+
+    start = followed(jax.vmap(_start, in_axes=(0, 0, None))(initials, models, settings))
+    carry = jax.lax.while_loop(moving, lambda c: followed(advance(c, models, settings)), start)
+    return jax.vmap(_finish, in_axes=(0, 0, None))(carry, models, settings)
 
 
 class History(NamedTuple):
