@@ -6,7 +6,13 @@ folder: what a fresh machine sees) and then again with the folder the first run 
 sees on the second run). Beside them, the in-process time of a full solve after its compilation, the
 baseline the whole-process times are to be read against, measured in the same run.
 
-    python benchmarks/cli.py [--repeats N] [--skip-casadi]
+    python benchmarks/cli.py [--repeats N] [--skip-casadi] [--baseline OTHER_CHECKOUT]
+
+With ``--baseline`` (the folder of another checkout, say ``git worktree add ../base v0``) each command
+also runs from that checkout, alternating with this one run by run, each with a cache folder of its
+own: on a machine whose speed drifts (shared cores) the alternation keeps the two comparable, which
+two benchmark runs minutes apart are not. The in-process baseline is then left out (it would import
+this checkout only).
 """
 
 from __future__ import annotations
@@ -35,13 +41,18 @@ COMMANDS = {
 }
 
 
-def run_command(arguments: list[str], cache: Path) -> float:
-    """Wall time [s] of one ``invrecon`` process with the compilation cache in ``cache``."""
+def run_command(arguments: list[str], cache: Path, checkout: Path = ROOT) -> float:
+    """Wall time [s] of one ``invrecon`` process of ``checkout`` (its folder comes first on the
+    module path) with the compilation cache in ``cache``."""
     environment = {**os.environ, "INVRECON_CACHE_DIR": str(cache)}
     code = "import sys; from invrecon.cli import main; sys.argv = ['invrecon', *sys.argv[1:]]; main()"
     start = time.perf_counter()
     done = subprocess.run(
-        [sys.executable, "-c", code, *arguments], env=environment, capture_output=True, text=True
+        [sys.executable, "-c", code, *arguments],
+        env=environment,
+        capture_output=True,
+        text=True,
+        cwd=checkout,
     )
     elapsed = time.perf_counter() - start
     if done.returncode not in (0, 1):
@@ -68,23 +79,32 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=1, help="warm runs per command (median)")
     parser.add_argument("--skip-casadi", action="store_true", help="leave out solve --method casadi")
+    parser.add_argument("--baseline", type=Path, default=None, help="another checkout to alternate with")
     options = parser.parse_args()
+    checkouts = {"this": ROOT} if options.baseline is None else {"this": ROOT, "baseline": options.baseline}
     rows = []
     for label, arguments in COMMANDS.items():
         if options.skip_casadi and "casadi" in label:
             continue
         with tempfile.TemporaryDirectory() as folder:
-            cache = Path(folder) / "cache"
-            cold = run_command(arguments, cache)
-            warm = statistics.median(run_command(arguments, cache) for _ in range(options.repeats))
-        rows.append((label, cold, warm))
-        print(f"{label:24s} cold {cold:7.2f} s   warm {warm:7.2f} s", flush=True)
-    solve = in_process_solve(max(options.repeats, 2))
+            caches = {name: Path(folder) / name for name in checkouts}
+            cold = {name: run_command(arguments, caches[name], path) for name, path in checkouts.items()}
+            warm = {name: [] for name in checkouts}
+            for _ in range(options.repeats):
+                for name, path in checkouts.items():
+                    warm[name].append(run_command(arguments, caches[name], path))
+        for name in checkouts:
+            shown = label if name == "this" else f"{label} (baseline)"
+            row = (shown, cold[name], statistics.median(warm[name]))
+            rows.append(row)
+            print(f"{row[0]:35s} cold {row[1]:7.2f} s   warm {row[2]:7.2f} s", flush=True)
     print()
     print("| command | cold cache [s] | warm cache [s] |\n|---|---|---|")
     for label, cold, warm in rows:
         print(f"| `invrecon {label}` | {cold:.2f} | {warm:.2f} |")
-    print(f"| in-process full solve after compilation (baseline) | | {solve:.2f} |")
+    if options.baseline is None:
+        solve = in_process_solve(max(options.repeats, 2))
+        print(f"| in-process full solve after compilation (baseline) | | {solve:.2f} |")
 
 
 if __name__ == "__main__":
