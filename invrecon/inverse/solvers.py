@@ -159,7 +159,10 @@ def difference_jacobian(
     Holding the steps is what forward mode does too, so the differences converge to the forward-mode
     Jacobian (relative error about :data:`DIFFERENCE_STEP` times the curvature: 1e-6 on the
     intersection case, ``tests/test_solve.py``), without the kinks that a separate stop of each run
-    would put in them, at about a seventh of its cost (``benchmarks/solve.py``). The step
+    would put in them, at a quarter to a seventh of its cost (``benchmarks/jacobian.py``). The
+    differences' first run is the point itself, which Levenberg-Marquardt has evaluated already: it
+    leads the batch (the others take its steps), and in a batch whose cost is mostly the loop's
+    steps it costs little. The step
     ``h_k = DIFFERENCE_STEP (1 + |z_k|)`` goes down where it would pass the upper bound ``hi``.
     """
     h = DIFFERENCE_STEP * (1.0 + jnp.abs(z))
