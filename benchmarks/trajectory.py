@@ -11,15 +11,19 @@ Measures, in one run on this machine:
 - the same model written plainly with NumPy and ``scipy.integrate.solve_ivp`` (RK45 with a terminal
   stop event), on the same case, and the ratio of its time to the compiled JAX run.
 
-Run: ``python benchmarks/trajectory.py [--batch 10000]``. Uses float64 and the default step.
+Run: ``python benchmarks/trajectory.py [--batch 10000] [--compare]``. Uses float64 and the default
+step, with XLA's multi-output fusion on, as the command line runs (``--fusion off`` without it);
+``--compare`` first runs the same measurements without it in a fresh process and prints the ratios.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import re
 import resource
 import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -36,7 +40,7 @@ from jax.sharding import NamedSharding, PartitionSpec
 from scipy.integrate import solve_ivp
 
 from invrecon.case import load_case
-from invrecon.config import enable_float64
+from invrecon.config import enable_float64, enable_multi_output_fusion
 from invrecon.models.tires import ROLLING_SPEED_FLOOR, SIGN_SPEED
 from invrecon.models.trajectory import (
     Settings,
@@ -195,7 +199,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batch", type=int, default=10_000, help="parameter sets in the vmapped batch")
     parser.add_argument("--repeats", type=int, default=50, help="repeats of the single-run timing")
+    parser.add_argument("--fusion", choices=("on", "off"), default="on", help="XLA's multi-output fusion")
+    parser.add_argument("--compare", action="store_true", help="also measure with --fusion off, first")
     args = parser.parse_args()
+    baseline = _baseline(args) if args.compare else None
+    if args.fusion == "on":
+        enable_multi_output_fusion()  # before the first computation
 
     case = load_case(CASE)
     spec = case.vehicles[0]
@@ -267,10 +276,53 @@ def main() -> None:
     rows.append(("time to rest: invrecon / SciPy", f"{float(rest.time):.3f} s / {scipy_time_to_rest:.3f} s"))
 
     width = max(len(name) for name, _ in rows)
-    print(f"invrecon trajectory benchmark (JAX {jax.__version__}, {os.cpu_count()} CPUs, float64)")
+    print(
+        f"invrecon trajectory benchmark (JAX {jax.__version__}, {os.cpu_count()} CPUs, float64, "
+        f"multi-output fusion {args.fusion})"
+    )
     for name, value in rows:
         print(f"  {name:<{width}}  {value}")
+    if baseline is not None:
+        print("against multi-output fusion off (measured first, in a fresh process):")
+        for name, value in rows:
+            if name in baseline and name in RATIO_ROWS:
+                ratio = _number(baseline[name]) / _number(value)
+                print(f"  {name:<{width}}  {baseline[name]} off; off / on = {ratio:.2f}")
     sys.stdout.flush()
+
+
+RATIO_ROWS = (
+    "compile + first run (rest_state_forward)",
+    "one spin-out, rest_state_forward (while loop)",
+    "one spin-out, rest_state (differentiable)",
+    "batch throughput",
+)
+"""The rows whose values ``--compare`` sets against the baseline's (throughput: the inverse ratio)."""
+
+
+def _number(text: str) -> float:
+    value = float(re.match(r"[\d,.]+", text).group().replace(",", ""))
+    return 1.0 / value if "/s" in text else value
+
+
+def _baseline(args) -> dict[str, str]:
+    """The rows of this benchmark with multi-output fusion off, from a fresh process."""
+    command = [
+        sys.executable,
+        __file__,
+        "--fusion",
+        "off",
+        "--batch",
+        str(args.batch),
+        "--repeats",
+        str(args.repeats),
+    ]
+    out = subprocess.run(command, capture_output=True, text=True, check=True).stdout
+    rows = {}
+    for line in out.splitlines()[1:]:
+        name, _, value = line.strip().partition("  ")
+        rows[name.strip()] = value.strip()
+    return rows
 
 
 if __name__ == "__main__":

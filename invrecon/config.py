@@ -9,7 +9,10 @@ themselves; a library user who calls the models directly calls it once first:
 
 The command line also keeps JAX's compiled code between runs in a per-user folder
 (:func:`compilation_cache_dir`); a library user switches that on with
-:func:`enable_compilation_cache`.
+:func:`enable_compilation_cache`. For the commands that simulate spin-outs
+(:data:`MULTI_OUTPUT_FUSION_COMMANDS`) it starts XLA's CPU backend with multi-output fusion
+(:data:`MULTI_OUTPUT_FUSION_FLAG`), which makes the spin-out loops 1.6 to 4 times faster; a library
+user switches that on with :func:`enable_multi_output_fusion` before JAX's first computation.
 """
 
 from __future__ import annotations
@@ -21,6 +24,25 @@ CACHE_DIR_VARIABLE = "INVRECON_CACHE_DIR"
 """Environment variable naming the folder of the compilation cache, or ``off`` to switch it off."""
 
 _OFF = ("off", "0", "false", "no", "")
+
+MULTI_OUTPUT_FUSION_FLAG = "--xla_backend_extra_options=xla_cpu_use_multi_output_fusion"
+"""The ``XLA_FLAGS`` entry that lets XLA's CPU compiler fuse operations whose results several others
+use into one kernel with several outputs. A Runge-Kutta step of the spin-out has many such results
+(each wheel's slip, load and force); without it the step is about 120 small kernels, whose launches
+dominate the run (docs/trajectory.md, "Speed").
+
+It is an experimental option of XLA's CPU compiler. With jaxlib 0.10.2 it aborts the process while
+compiling some reverse-mode programs (NumPyro's NUTS sampler, the gradient of an occupant's ridedown
+acceleration) and takes minutes on a ``vmap`` of tangents through a ``while_loop``
+(:func:`invrecon.autodiff.forward_jacobian` takes those one at a time instead), so the command line
+uses it only for :data:`MULTI_OUTPUT_FUSION_COMMANDS`, whose compiled functions the tests run with it."""
+
+MULTI_OUTPUT_FUSION_COMMANDS = ("solve", "simulate", "batch")
+"""The commands that the command line runs with multi-output fusion."""
+
+MULTI_OUTPUT_FUSION_VARIABLE = "INVRECON_MULTI_OUTPUT_FUSION"
+"""Environment variable that switches the command line's multi-output fusion off (``off``, ``0``,
+``false``, ``no``)."""
 
 
 def enable_float64() -> None:
@@ -78,3 +100,48 @@ def enable_compilation_cache(folder: str | Path | None = None) -> Path:
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
     return path
+
+
+def multi_output_fusion_enabled() -> bool:
+    """Whether ``XLA_FLAGS`` asks XLA's CPU compiler for multi-output fusion
+    (:data:`MULTI_OUTPUT_FUSION_FLAG`)."""
+    return MULTI_OUTPUT_FUSION_FLAG.split("=", 1)[1] in os.environ.get("XLA_FLAGS", "")
+
+
+def multi_output_fusion_environment() -> dict[str, str]:
+    """The ``XLA_FLAGS`` that add multi-output fusion to those of the process (none where it is
+    there already, or where :data:`MULTI_OUTPUT_FUSION_VARIABLE` switches it off).
+
+    XLA reads ``XLA_FLAGS`` when JAX starts its CPU backend, so a process can set it without importing JAX.
+    """
+    if multi_output_fusion_enabled():
+        return {}
+    if os.environ.get(MULTI_OUTPUT_FUSION_VARIABLE, "on").strip().lower() in _OFF:
+        return {}
+    flags = os.environ.get("XLA_FLAGS", "").strip()
+    return {"XLA_FLAGS": f"{flags} {MULTI_OUTPUT_FUSION_FLAG}".strip()}
+
+
+def enable_multi_output_fusion() -> None:
+    """Start XLA's CPU backend with multi-output fusion, as the command line does for
+    :data:`MULTI_OUTPUT_FUSION_COMMANDS` (see :data:`MULTI_OUTPUT_FUSION_FLAG` for what not to run with it).
+
+    Call it before the first JAX computation of the process: XLA reads its flags once, when the
+    backend starts.
+
+    Raises
+    ------
+    RuntimeError
+        If JAX's backend has started already without the flag.
+    """
+    if multi_output_fusion_enabled():
+        return
+    from jax._src import xla_bridge
+
+    if xla_bridge.backends_are_initialized():
+        raise RuntimeError(
+            "enable_multi_output_fusion: JAX's backend has started already, so XLA_FLAGS can no "
+            "longer change; call it before the first computation, or set "
+            f"XLA_FLAGS={MULTI_OUTPUT_FUSION_FLAG} before starting Python"
+        )
+    os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {MULTI_OUTPUT_FUSION_FLAG}".strip()

@@ -44,10 +44,14 @@ TIMING = {"wall_time_s", "compile_time_s", "worker"}
 @pytest.fixture(autouse=True, scope="module")
 def _restore_thread_environment():
     # The batch command sets the single-thread variables for its worker processes; keep them out of
-    # the rest of the test session.
+    # the rest of the test session. XLA_FLAGS keeps the flags this process started with (which
+    # choose how forward-mode Jacobians are traced, invrecon.autodiff) and gets them back after.
     with pytest.MonkeyPatch.context() as patch:
         for name in SINGLE_THREAD_ENVIRONMENT:
-            patch.delenv(name, raising=False)
+            if name == "XLA_FLAGS":
+                patch.setenv(name, os.environ.get(name, ""))
+            else:
+                patch.delenv(name, raising=False)
         yield
 
 

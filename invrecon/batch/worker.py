@@ -47,7 +47,8 @@ _listening = False
 
 
 def limit_threads() -> None:
-    """Set :data:`SINGLE_THREAD_ENVIRONMENT` where the process has not set a variable itself.
+    """Set :data:`SINGLE_THREAD_ENVIRONMENT` where the process has not set a variable itself, and add
+    its XLA flags to those the process has (each unless the process gives it a value of its own).
 
     XLA reads ``XLA_FLAGS`` when JAX starts its CPU backend (the first computation), so this works
     in a process that has imported JAX but not computed with it yet; OpenMP and OpenBLAS read theirs
@@ -55,7 +56,16 @@ def limit_threads() -> None:
     whose processes inherit the variables.
     """
     for name, value in SINGLE_THREAD_ENVIRONMENT.items():
-        os.environ.setdefault(name, value)
+        if name == "XLA_FLAGS":
+            os.environ[name] = with_flags(os.environ.get(name, ""), value)
+        else:
+            os.environ.setdefault(name, value)
+
+
+def with_flags(given: str, added: str) -> str:
+    """The flags ``given`` (space-separated), then those of ``added`` whose names ``given`` lacks."""
+    names = {flag.split("=")[0] for flag in given.split()}
+    return " ".join(given.split() + [flag for flag in added.split() if flag.split("=")[0] not in names])
 
 
 def _on_event(event: str, duration: float, **_: Any) -> None:

@@ -10,6 +10,7 @@ script keeps JAX's compiled code between runs in ``$INVRECON_CACHE_DIR`` (defaul
 from __future__ import annotations
 
 import os
+import sys
 
 import typer
 
@@ -28,7 +29,12 @@ from invrecon.cli.solve import solve
 from invrecon.cli.spin2 import spin2
 from invrecon.cli.sweep import sweep
 from invrecon.cli.synth import synth
-from invrecon.config import compilation_cache_dir, compilation_cache_environment
+from invrecon.config import (
+    MULTI_OUTPUT_FUSION_COMMANDS,
+    compilation_cache_dir,
+    compilation_cache_environment,
+    multi_output_fusion_environment,
+)
 
 app = typer.Typer(
     name="invrecon",
@@ -55,8 +61,11 @@ app.add_typer(roadside_app, name="roadside")
 
 
 def main() -> None:
-    """Entry point of the ``invrecon`` script: the compilation cache on (see :mod:`invrecon.config`),
-    then the command."""
+    """Entry point of the ``invrecon`` script: the compilation cache on, and multi-output fusion for
+    the commands that simulate spin-outs (see :mod:`invrecon.config`), then the command."""
     for name, value in compilation_cache_environment(compilation_cache_dir()).items():
         os.environ.setdefault(name, value)
+    command = next((word for word in sys.argv[1:] if not word.startswith("-")), None)
+    if command in MULTI_OUTPUT_FUSION_COMMANDS:
+        os.environ.update(multi_output_fusion_environment())
     app()

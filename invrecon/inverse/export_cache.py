@@ -5,7 +5,8 @@ compilation, but JAX still traces and lowers each function to find its entry: fo
 spin-out loops (a ``while_loop`` of Runge-Kutta steps under ``vmap`` and ``jvp``) that costs seconds
 on every run. An exported function is its lowered StableHLO: read back, it only needs compiling,
 which the compilation cache then answers. So :func:`exported_call` keeps one artefact per function,
-static arguments, argument shapes and version of the code, next to the compilation cache.
+static arguments, argument shapes, version of the code and ``XLA_FLAGS`` (which choose how some
+functions are traced, :func:`invrecon.autodiff.forward_jacobian`), next to the compilation cache.
 
 Even answered by the cache, compiling a large artefact reads its machine code back, which takes
 about 0.2 s per MB on a CPU core (the forward-mode Jacobian at the solve's optimum, its largest, about
@@ -127,6 +128,7 @@ def _key(fun, static: tuple, treedef, avals) -> str:
             avals,
             jax.__version__,
             jax.default_backend(),
+            os.environ.get("XLA_FLAGS", ""),
             source_version(),
         )
     )

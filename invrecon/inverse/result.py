@@ -22,6 +22,7 @@ import jax.numpy as jnp
 import numpy as np
 from scipy.special import chdtrc
 
+from invrecon.autodiff import forward_jacobian
 from invrecon.inverse.crash3 import Crash3Estimate, crash3_estimate, turn_variants
 from invrecon.inverse.export_cache import exported_call, prefetch
 from invrecon.inverse.problem import (
@@ -246,11 +247,9 @@ def _at_optimum(structure, known, evidence, theta):
         prediction = predict(structure, known, t)
         return residuals_from_prediction(structure, evidence, t, prediction), prediction
 
-    # One pass of the spin-outs gives the prediction, the residuals and their tangents.
-    basis = jnp.eye(theta.shape[0], dtype=theta.dtype)
-    (r, prediction), (columns, _) = jax.vmap(lambda v: jax.jvp(chain, (theta,), (v,)))(basis)
-    first = jax.tree_util.tree_map(lambda a: a[0], (r, prediction))
-    return values, jacobian, first[1], first[0], columns.T
+    # The passes of the spin-outs give the prediction, the residuals and their tangents.
+    (r, prediction), (residual_jacobian, _) = forward_jacobian(chain, theta)
+    return values, jacobian, prediction, r, residual_jacobian
 
 
 _DERIVED = ("speed", "delta_v", "dv_long", "dv_lat", "pdof", "ees", "vx", "vy", "yaw_rate", "separation")

@@ -34,6 +34,7 @@ import jax.numpy as jnp
 import optax
 from jax import Array
 
+from invrecon.autodiff import forward_jacobian
 from invrecon.inverse.export_cache import exported_call
 from invrecon.inverse.problem import Evidence, Known, Problem, Structure, residuals, residuals_following
 
@@ -143,10 +144,9 @@ class LeastSquaresResult(NamedTuple):
 
 
 def residuals_and_jacobian(fun, x: Array) -> tuple[Array, Array]:
-    """r(x) and its Jacobian, in forward mode: one ``jvp`` per column, batched by ``vmap``."""
-    basis = jnp.eye(x.shape[0], dtype=x.dtype)
-    values, columns = jax.vmap(lambda v: jax.jvp(fun, (x,), (v,)))(basis)
-    return values[0], columns.T
+    """r(x) and its Jacobian, in forward mode: one ``jvp`` per column
+    (:func:`invrecon.autodiff.forward_jacobian`)."""
+    return forward_jacobian(fun, x)
 
 
 def difference_jacobian(

@@ -50,6 +50,7 @@ import jax.numpy as jnp
 import numpy as np
 from jax import Array
 
+from invrecon.autodiff import forward_jacobian
 from invrecon.inverse.export_cache import exported_call
 from invrecon.inverse.problem import Problem, impact_at, residuals
 from invrecon.inverse.result import UNDETERMINED_CURVATURE, Estimate, Result, laplace_covariance
@@ -593,7 +594,7 @@ def log_posterior(structure, known, evidence, theta: Array) -> Array:
 @partial(jax.jit, static_argnums=0)
 def residual_jacobian(structure, known, evidence, theta: Array) -> Array:
     """d r / d theta [1/SI] of the weighted residuals at theta, in forward mode."""
-    return jax.jacfwd(residuals, argnums=3)(structure, known, evidence, theta)
+    return forward_jacobian(lambda t: residuals(structure, known, evidence, t), theta)[1]
 
 
 @partial(jax.jit, static_argnums=0)

@@ -24,6 +24,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from invrecon.autodiff import forward_jacobian
 from invrecon.case import Case
 from invrecon.config import enable_float64
 from invrecon.models.trajectory import Settings, rest_state_forward
@@ -75,10 +76,10 @@ def coded_responses(coded, nominal, base, slopes, settings: Settings):
 @functools.partial(jax.jit, static_argnames="settings")
 def _coded_jacobian(coded, base, slopes, settings: Settings):
     def responses(x):
-        values, _ = _responses(*inputs_at(x, coded, base, slopes), settings)
-        return values, values
+        return _responses(*inputs_at(x, coded, base, slopes), settings)[0]
 
-    return jax.jacfwd(responses, has_aux=True)(coded)
+    values, jacobian = forward_jacobian(responses, coded)
+    return jacobian, values
 
 
 @dataclasses.dataclass(frozen=True)

@@ -1,0 +1,92 @@
+"""XLA's multi-output fusion: the command line's flag, and forward-mode Jacobians in both tracings."""
+
+import os
+import subprocess
+import sys
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from invrecon.autodiff import forward_jacobian
+from invrecon.batch.worker import with_flags
+from invrecon.config import (
+    MULTI_OUTPUT_FUSION_FLAG,
+    MULTI_OUTPUT_FUSION_VARIABLE,
+    enable_multi_output_fusion,
+    multi_output_fusion_environment,
+)
+
+
+def test_the_command_line_adds_the_flag_to_those_given(monkeypatch):
+    monkeypatch.setenv("XLA_FLAGS", "--xla_force_host_platform_device_count=2")
+    monkeypatch.delenv(MULTI_OUTPUT_FUSION_VARIABLE, raising=False)
+    assert multi_output_fusion_environment() == {
+        "XLA_FLAGS": f"--xla_force_host_platform_device_count=2 {MULTI_OUTPUT_FUSION_FLAG}"
+    }
+    monkeypatch.setenv(MULTI_OUTPUT_FUSION_VARIABLE, "off")
+    assert multi_output_fusion_environment() == {}
+    monkeypatch.setenv("XLA_FLAGS", MULTI_OUTPUT_FUSION_FLAG)
+    monkeypatch.delenv(MULTI_OUTPUT_FUSION_VARIABLE)
+    assert multi_output_fusion_environment() == {}
+
+
+def test_enabling_it_after_the_backend_started_is_an_error(monkeypatch):
+    jnp.zeros(1).block_until_ready()
+    monkeypatch.setenv("XLA_FLAGS", "")
+    with pytest.raises(RuntimeError, match="before the first computation"):
+        enable_multi_output_fusion()
+
+
+def test_the_batch_workers_thread_flags_join_the_fusion_flag():
+    joined = with_flags(MULTI_OUTPUT_FUSION_FLAG, "--xla_cpu_multi_thread_eigen=false")
+    assert joined.split() == [MULTI_OUTPUT_FUSION_FLAG, "--xla_cpu_multi_thread_eigen=false"]
+    assert with_flags("--xla_cpu_multi_thread_eigen=true", "--xla_cpu_multi_thread_eigen=false") == (
+        "--xla_cpu_multi_thread_eigen=true"
+    )
+
+
+def _loop(x):
+    """A small function with a while loop, and an output tree, to differentiate."""
+
+    def body(carry):
+        k, y = carry
+        return k + 1, y + 0.1 * jnp.sin(y) * x[0] + 0.05 * x[1] ** 2
+
+    _, y = jax.lax.while_loop(lambda c: c[0] < 20, body, (0, x))
+    return {"y": y, "sum": jnp.sum(y * x)}
+
+
+@pytest.mark.parametrize("flags", ["", MULTI_OUTPUT_FUSION_FLAG])
+def test_forward_jacobian_is_jacfwd_traced_either_way(flags, monkeypatch):
+    # vmap over the tangents without the flag, one tangent at a time (lax.map) with it.
+    monkeypatch.setenv("XLA_FLAGS", flags)
+    x = jnp.array([0.7, -0.3, 1.1])
+    value, jacobian = jax.jit(lambda x: forward_jacobian(_loop, x))(x)
+    for name, expected in jax.jacfwd(_loop)(x).items():
+        np.testing.assert_allclose(jacobian[name], expected, rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(value[name], _loop(x)[name], rtol=1e-14)
+
+
+def _flags_of_the_command(*words: str) -> str:
+    """``XLA_FLAGS`` as the ``invrecon`` entry point leaves it for a command (here asked for --help)."""
+    unset = ("XLA_FLAGS", MULTI_OUTPUT_FUSION_VARIABLE)
+    environment = {k: v for k, v in os.environ.items() if k not in unset}
+    script = "\n".join(
+        [
+            "import os, sys",
+            "from invrecon.cli import main",
+            f"sys.argv = ['invrecon', *{list(words)!r}, '--help']",
+            "try:\n    main()\nexcept SystemExit:\n    pass",
+            "print('XLA_FLAGS=' + os.environ.get('XLA_FLAGS', ''))",
+        ]
+    )
+    command = [sys.executable, "-c", script]
+    out = subprocess.run(command, env=environment, capture_output=True, text=True, check=True)
+    return out.stdout.strip().splitlines()[-1].removeprefix("XLA_FLAGS=")
+
+
+def test_the_command_line_fuses_for_the_commands_that_simulate_spin_outs_only():
+    assert _flags_of_the_command("solve") == MULTI_OUTPUT_FUSION_FLAG
+    assert _flags_of_the_command("posterior") == ""
