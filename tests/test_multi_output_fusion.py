@@ -1,8 +1,10 @@
 """XLA's multi-output fusion: the command line's flag, and forward-mode Jacobians in both tracings."""
 
+import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import jax
 import jax.numpy as jnp
@@ -17,6 +19,7 @@ from invrecon.config import (
     enable_multi_output_fusion,
     multi_output_fusion_environment,
 )
+from invrecon.units import MPH
 
 
 def test_the_command_line_adds_the_flag_to_those_given(monkeypatch):
@@ -90,3 +93,21 @@ def _flags_of_the_command(*words: str) -> str:
 def test_the_command_line_fuses_for_the_commands_that_simulate_spin_outs_only():
     assert _flags_of_the_command("solve") == MULTI_OUTPUT_FUSION_FLAG
     assert _flags_of_the_command("posterior") == ""
+
+
+def test_the_command_lines_fused_solve_converges_and_covers_the_true_speeds():
+    # The README's main job as the `invrecon` script runs it: with multi-output fusion, cache off.
+    unset = ("XLA_FLAGS", MULTI_OUTPUT_FUSION_VARIABLE)
+    environment = {k: v for k, v in os.environ.items() if k not in unset} | {"INVRECON_CACHE_DIR": "off"}
+    case = str(Path(__file__).resolve().parents[1] / "cases" / "intersection_honda_crownvic.toml")
+    arguments = ["invrecon", "solve", case, "--json"]
+    script = f"import sys; from invrecon.cli import main; sys.argv = {arguments!r}; main()"
+    out = subprocess.run([sys.executable, "-c", script], env=environment, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-2000:]
+    result = json.loads(out.stdout)
+    assert result["converged"]
+    true_speed = 50.0 * MPH  # both cars (the case file's comment)
+    for vehicle in result["vehicles"].values():
+        speed = vehicle["impact_speed_mps"]
+        assert speed["lo"] < true_speed < speed["hi"]
+        assert speed["value"] == pytest.approx(true_speed, rel=0.01)
