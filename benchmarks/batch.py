@@ -1,6 +1,7 @@
 """Batch throughput on synthetic cases: crash3 and the full solve, local workers and a Dask cluster.
 
     .venv/bin/python benchmarks/batch.py [--cases 1000] [--full-cases 200] [--folder DIR] [--seed 0]
+        [--fusion on|off]
 
 Writes (or reuses, in ``--folder``) a synthetic set of ``max(--cases, --full-cases)`` cases
 (``invrecon.batch.write_synthetic_set``), then runs ``invrecon.batch.run_batch`` on the first
@@ -14,17 +15,21 @@ compiling, and the workers' time per case after compilation (what one more case 
 its reciprocal is the cases per second per core that a large batch approaches). Last, the score of
 the full solve's 1-worker results (errors against the truth, coverage of the 95 % intervals).
 Each run writes a fresh results folder, so each worker compiles each structure once in every run.
+The workers run with XLA's multi-output fusion, as those of ``invrecon batch`` do (``--fusion off``
+without it).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import tempfile
 from pathlib import Path
 
 from invrecon.batch import read_results, run_batch, score_results, write_synthetic_set
 from invrecon.batch.worker import SINGLE_THREAD_ENVIRONMENT, limit_threads
+from invrecon.config import enable_multi_output_fusion
 
 
 def _synthetic_set(folder: Path, count: int, seed: int) -> list[Path]:
@@ -54,7 +59,10 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--full-cases", type=int, default=200, help="synthetic cases solved in full (optax)")
     parser.add_argument("--folder", type=Path, default=None, help="folder of the synthetic set (kept)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--fusion", choices=("on", "off"), default="on", help="XLA's multi-output fusion")
     args = parser.parse_args(argv)
+    if args.fusion == "on":
+        enable_multi_output_fusion()
     limit_threads()
     from distributed import LocalCluster
 
@@ -82,7 +90,7 @@ def main(argv: list[str]) -> int:
             threads_per_worker=1,
             processes=True,
             dashboard_address=None,
-            env=SINGLE_THREAD_ENVIRONMENT,
+            env={**SINGLE_THREAD_ENVIRONMENT, "XLA_FLAGS": os.environ["XLA_FLAGS"]},
         ) as cluster:
             summary, _, warm = _run(
                 listing, work / f"{method}-dask", method, scheduler=cluster.scheduler_address
