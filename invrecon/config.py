@@ -37,7 +37,7 @@ acceleration) and takes minutes on a ``vmap`` of tangents through a ``while_loop
 (:func:`invrecon.autodiff.forward_jacobian` takes those one at a time instead), so the command line
 uses it only for :data:`MULTI_OUTPUT_FUSION_COMMANDS`, whose compiled functions the tests run with it."""
 
-MULTI_OUTPUT_FUSION_COMMANDS = ("solve", "simulate", "batch")
+MULTI_OUTPUT_FUSION_COMMANDS = ("solve", "simulate", "batch", "doe", "sweep")
 """The commands that the command line runs with multi-output fusion."""
 
 MULTI_OUTPUT_FUSION_VARIABLE = "INVRECON_MULTI_OUTPUT_FUSION"
