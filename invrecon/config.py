@@ -102,6 +102,12 @@ def enable_compilation_cache(folder: str | Path | None = None) -> Path:
     return path
 
 
+def with_flags(given: str, added: str) -> str:
+    """The flags ``given`` (space-separated), then those of ``added`` whose names ``given`` lacks."""
+    names = {flag.split("=")[0] for flag in given.split()}
+    return " ".join(given.split() + [flag for flag in added.split() if flag.split("=")[0] not in names])
+
+
 def multi_output_fusion_enabled() -> bool:
     """Whether ``XLA_FLAGS`` asks XLA's CPU compiler for multi-output fusion
     (:data:`MULTI_OUTPUT_FUSION_FLAG`)."""
@@ -118,8 +124,7 @@ def multi_output_fusion_environment() -> dict[str, str]:
         return {}
     if os.environ.get(MULTI_OUTPUT_FUSION_VARIABLE, "on").strip().lower() in _OFF:
         return {}
-    flags = os.environ.get("XLA_FLAGS", "").strip()
-    return {"XLA_FLAGS": f"{flags} {MULTI_OUTPUT_FUSION_FLAG}".strip()}
+    return {"XLA_FLAGS": with_flags(os.environ.get("XLA_FLAGS", ""), MULTI_OUTPUT_FUSION_FLAG)}
 
 
 def enable_multi_output_fusion() -> None:
@@ -144,4 +149,4 @@ def enable_multi_output_fusion() -> None:
             "longer change; call it before the first computation, or set "
             f"XLA_FLAGS={MULTI_OUTPUT_FUSION_FLAG} before starting Python"
         )
-    os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {MULTI_OUTPUT_FUSION_FLAG}".strip()
+    os.environ["XLA_FLAGS"] = with_flags(os.environ.get("XLA_FLAGS", ""), MULTI_OUTPUT_FUSION_FLAG)

@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 
 from invrecon.autodiff import forward_jacobian
-from invrecon.batch.worker import with_flags
 from invrecon.config import (
     MULTI_OUTPUT_FUSION_FLAG,
     MULTI_OUTPUT_FUSION_VARIABLE,
     enable_multi_output_fusion,
     multi_output_fusion_environment,
+    with_flags,
 )
 from invrecon.units import MPH
 

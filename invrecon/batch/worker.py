@@ -11,8 +11,9 @@ Compile time is measured with JAX's monitoring events: the durations of tracing 
 what they added while it ran (jitted functions and the eager operations compiled on their first
 use alike). With more than one thread solving in one process the sums mix the threads' cases.
 
-This module imports only the standard library at the top, so that a new worker process can set its
-thread limits (:func:`limit_threads`) before JAX starts its backend.
+This module imports only the standard library and :mod:`invrecon.config` (which imports no JAX) at
+the top, so that a new worker process can set its thread limits (:func:`limit_threads`) before JAX
+starts its backend.
 """
 
 from __future__ import annotations
@@ -24,6 +25,8 @@ import threading
 import time
 import tomllib
 from typing import Any
+
+from invrecon.config import with_flags
 
 SINGLE_THREAD_ENVIRONMENT = {
     "XLA_FLAGS": "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1",
@@ -60,12 +63,6 @@ def limit_threads() -> None:
             os.environ[name] = with_flags(os.environ.get(name, ""), value)
         else:
             os.environ.setdefault(name, value)
-
-
-def with_flags(given: str, added: str) -> str:
-    """The flags ``given`` (space-separated), then those of ``added`` whose names ``given`` lacks."""
-    names = {flag.split("=")[0] for flag in given.split()}
-    return " ".join(given.split() + [flag for flag in added.split() if flag.split("=")[0] not in names])
 
 
 def _on_event(event: str, duration: float, **_: Any) -> None:
