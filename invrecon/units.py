@@ -156,6 +156,7 @@ class UnitError(ValueError):
     """A quantity whose unit or value does not fit what the field expects."""
 
 
+@cache
 def _si_unit(kind: str) -> pint.Unit:
     try:
         return registry().Unit(SI_UNITS[kind])
@@ -240,11 +241,34 @@ def _parse_string(text: str, kind: str, unit: pint.Unit) -> float:
         )
     if rest[0] not in " \t":
         raise UnitError(_form_message(text, kind))
-    units = _parse_units(text, rest.strip())
+    expression = rest.strip()
+    factor = _multiplier(expression, kind)
+    if factor is not None:
+        return float(number.group()) * factor
+    return _converted(text, number.group(), expression, kind, unit)
+
+
+@cache
+def _multiplier(expression: str, kind: str) -> float | None:
+    """The SI magnitude of one ``expression`` of ``kind`` where the unit converts by a factor alone
+    (pint turns 0, 1 and 2 of it into 0, f and 2 f), else None; None too where the expression is
+    refused, so that reading the whole string says why. Cached: a case file repeats a few units many
+    times, and pint takes about half a millisecond to read and convert each."""
+    try:
+        zero, one, two = (_converted(f"{n} {expression}", n, expression, kind, _si_unit(kind)) for n in "012")
+    except UnitError:
+        return None
+    return one if zero == 0.0 and two == 2.0 * one else None
+
+
+def _converted(text: str, number: str, expression: str, kind: str, unit: pint.Unit) -> float:
+    """The SI magnitude of ``number`` (a plain decimal) in the unit ``expression`` of ``kind``, the
+    two parts of the quantity string ``text`` (for messages)."""
+    units = _parse_units(text, expression)
     from pint.errors import DimensionalityError, PintError
 
     try:
-        quantity = _pound_as_intended(registry().Quantity(float(number.group()), units), unit)
+        quantity = _pound_as_intended(registry().Quantity(float(number), units), unit)
         converted = quantity.to(unit)
         given, needed = _angle_power(quantity), _angle_power(registry().Quantity(1.0, unit))
     except DimensionalityError as err:
@@ -253,7 +277,7 @@ def _parse_string(text: str, kind: str, unit: pint.Unit) -> float:
     except (PintError, ArithmeticError, TypeError, ValueError) as err:
         raise UnitError(f"{text!r} cannot be converted to {unit:~P} ({err})") from err
     if given != needed:
-        raise UnitError(_angle_message(text, kind, quantity, given, _example(number.group(), kind)))
+        raise UnitError(_angle_message(text, kind, quantity, given, _example(number, kind)))
     return float(converted.magnitude)
 
 

@@ -10,6 +10,7 @@ import dataclasses
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax import Array
 
 from invrecon.units import STANDARD_GRAVITY
@@ -99,10 +100,10 @@ class WheelConditions:
     def from_lists(cls, drag, slip, locked, steer) -> WheelConditions:
         """Build from four-element sequences."""
         return cls(
-            drag=jnp.asarray(drag, dtype=float),
-            slip=jnp.asarray(slip, dtype=float),
-            locked=jnp.asarray(locked, dtype=float),
-            steer=jnp.asarray(steer, dtype=float),
+            drag=np.asarray(drag, dtype=float),
+            slip=np.asarray(slip, dtype=float),
+            locked=np.asarray(locked, dtype=float),
+            steer=np.asarray(steer, dtype=float),
         )
 
 
@@ -190,7 +191,8 @@ def build_vehicle(
     tire: Tire,
     aerodynamics: Aerodynamics | None = None,
 ) -> Vehicle:
-    """A :class:`Vehicle` with float64 array leaves (all arguments SI, see :class:`Vehicle`)."""
+    """A :class:`Vehicle` with float64 NumPy array leaves (all arguments SI, see :class:`Vehicle`): made
+    on the host, without a JAX dispatch per leaf; jitted functions take them as they are."""
     vehicle = Vehicle(
         mass=mass,
         yaw_inertia=yaw_inertia,
@@ -206,4 +208,4 @@ def build_vehicle(
         tire=tire,
         aerodynamics=aerodynamics if aerodynamics is not None else Aerodynamics.off(),
     )
-    return jax.tree_util.tree_map(lambda leaf: jnp.asarray(leaf, dtype=float), vehicle)
+    return jax.tree_util.tree_map(lambda leaf: np.asarray(leaf, dtype=float), vehicle)

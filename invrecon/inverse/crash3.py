@@ -229,7 +229,7 @@ def _estimate(
     directions = np.asarray(problem.known.direction)
     condition = None
     if problem.structure.fixed_partner is None:
-        condition = float(approach_condition_number(directions[0], directions[1]))
+        condition = float(_condition_number(directions[0], directions[1]))
     return Crash3Estimate(
         impact_speed=speeds,
         separation_velocity=velocities,
@@ -275,10 +275,18 @@ def turn_variants(problem: Problem, estimate: Crash3Estimate) -> list[tuple[tupl
 def _turned_option(problem: Problem, turns: int) -> TrajectoryOption:
     """The trajectory option with ``turns`` whole turns added to both measured rest headings."""
     evidence = problem.evidence
-    turned = dataclasses.replace(evidence, rest=evidence.rest.at[:, 2].add(2.0 * math.pi * turns))
+    rest = np.array(evidence.rest)
+    rest[:, 2] += 2.0 * math.pi * turns
+    turned = dataclasses.replace(evidence, rest=rest)
     return exported_call(
         trajectory_option, (problem.structure,), problem.known, turned, problem.start, problem.spin2
     )
+
+
+_linear_momentum = jax.jit(crash_linear_momentum)
+_condition_number = jax.jit(approach_condition_number)
+# Each model compiled as one function: run eagerly, each of its operations would be a dispatch of its
+# own (and, in a new process, a compilation of its own).
 
 
 def _momentum_split(problem: Problem, velocities: np.ndarray) -> tuple[np.ndarray, np.ndarray, str]:
@@ -295,12 +303,12 @@ def _momentum_split(problem: Problem, velocities: np.ndarray) -> tuple[np.ndarra
                 "its rigid-barrier delta-V"
             )
         return (*_damage_split(problem, velocities), "barrier delta-V")
-    condition = float(approach_condition_number(directions[0], directions[1]))
+    solution = jax.device_get(
+        _linear_momentum(masses[0], masses[1], directions[0], directions[1], velocities[0], velocities[1])
+    )
+    condition = float(solution.condition_number)
     if condition <= MAX_CONDITION_NUMBER:
-        solution = crash_linear_momentum(
-            masses[0], masses[1], directions[0], directions[1], velocities[0], velocities[1]
-        )
-        return np.asarray(solution.impact_speed), np.asarray(solution.delta_v), "linear momentum"
+        return solution.impact_speed, solution.delta_v, "linear momentum"
     if problem.damage_delta_v is None:
         raise ValueError(
             "impact.vehicles: the approach directions are nearly parallel (condition number "

@@ -22,6 +22,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax import Array
 
 from invrecon.case import Case
@@ -38,7 +39,7 @@ from invrecon.models.impact import ImpactVehicle, PlanarImpact, planar_impact
 from invrecon.models.trajectory import PlanarState, Scene, Settings, rest_states_following
 from invrecon.units import STANDARD_GRAVITY, to_si
 from invrecon.vehicle import Vehicle, WheelConditions, pytree
-from invrecon.workflows.damage import analyse_case, analyse_vehicle, impact_centres
+from invrecon.workflows.damage import CrushResult, analyse_vehicle, impact_centres, with_damage_delta_v
 from invrecon.workflows.impact import planar_impact_inputs
 from invrecon.workflows.inputs import scene_from_case, settings_from_case, vehicle_model, wheel_conditions
 from invrecon.workflows.spin_out import spin2_parameters
@@ -574,6 +575,10 @@ def build_problem(case: Case, settings: Settings | None = None) -> Problem:
     energy (the whole of it: the object takes none), compared with :func:`approach_energy` as for
     two vehicles. A two-vehicle case builds the same structure, and compiles the same code, as
     before.
+
+    The evidence and the fixed inputs are assembled in NumPy and moved to JAX arrays in one transfer
+    each, and the damage analysis runs once per vehicle as one compiled function: run eagerly, each
+    JAX operation would be a dispatch of its own (and, in a new process, a compilation of its own).
     """
     enable_float64()
     impact_ids = _impacting_vehicles(case)
@@ -582,24 +587,21 @@ def build_problem(case: Case, settings: Settings | None = None) -> Problem:
     # None in the fixed partner's slot: an object has none of a vehicle's data.
     specs = [None if i == fixed else case.vehicle(vid) for i, vid in enumerate(impact_ids)]
     impulse_kind = "fraction" if "impulse_ratio_fraction" in keywords else "ratio"
-    crush_energy, crush_correction, crush_available, notes = _crush_evidence(case, specs)
+    damage, notes = _damage_analysis(case, specs)
+    crush_available = damage is not None
+    crush_energy, crush_correction = _crush_evidence(specs, damage)
     edr = _edr_evidence(case, impact_ids)
     rest, rest_sd, rest_weight = _rest_evidence(specs)
     separation = _separation_evidence(case, impact_ids)
-    measured_motion = float(jnp.sum(separation["velocity_w"]) + jnp.sum(separation["direction_w"]))
-    if (
-        float(jnp.sum(rest_weight)) == 0
-        and not crush_available
-        and float(jnp.sum(edr["speed_w"])) == 0
-        and measured_motion == 0
-    ):
+    measured_motion = separation["velocity_w"].sum() + separation["direction_w"].sum()
+    if rest_weight.sum() == 0 and not crush_available and edr["speed_w"].sum() == 0 and measured_motion == 0:
         raise ValueError(
             "solve: the case gives no evidence that determines the impact speeds: no rest position "
             "([vehicles.rest]), no crush profile on each impacting vehicle ([vehicles.crush]), no "
             "event-data-recorder speed ([[edr]]) and no separation velocity or travel direction "
             "([solve.vehicles.separation]); add evidence, or the answer would be the priors alone"
         )
-    trajectories = float(jnp.sum(rest_weight)) > 0
+    trajectories = bool(rest_weight.sum() > 0)
     known = _known_inputs(case, specs, (vehicle1, vehicle2), keywords, trajectories)
     unknowns = _unknowns(case, impact_ids, specs, known, impulse_kind, crush_available)
     structure = Structure(
@@ -609,37 +611,40 @@ def build_problem(case: Case, settings: Settings | None = None) -> Problem:
         trajectories=trajectories,
         fixed_partner=fixed,
     )
-    uncorrected = jnp.sum(crush_energy / crush_correction)
-    evidence = Evidence(
-        rest=rest,
-        rest_sd=rest_sd,
-        rest_weight=rest_weight,
-        crush_energy=crush_energy,
-        crush_correction=crush_correction,
-        crush_sd=jnp.asarray(case.solve.crush_energy_sd * jnp.maximum(uncorrected, 1.0)),
-        crush_weight=jnp.asarray(1.0 if crush_available else 0.0),
-        edr_speed=edr["speed"],
-        edr_speed_sd=edr["speed_sd"],
-        edr_speed_weight=edr["speed_w"],
-        edr_speed_gain=edr["speed_gain"],
-        edr_delta_v=edr["dv"],
-        edr_delta_v_sd=edr["dv_sd"],
-        edr_delta_v_weight=edr["dv_w"],
-        edr_longitudinal=edr["longitudinal"],
-        edr_position=edr["position"],
-        separation_velocity=separation["velocity"],
-        separation_velocity_sd=separation["velocity_sd"],
-        separation_velocity_weight=separation["velocity_w"],
-        separation_yaw_rate=separation["yaw_rate"],
-        separation_yaw_rate_sd=separation["yaw_rate_sd"],
-        separation_yaw_rate_weight=separation["yaw_rate_w"],
-        travel_direction=separation["direction"],
-        travel_direction_sd=separation["direction_sd"],
-        travel_direction_weight=separation["direction_w"],
-        prior_centre=jnp.array([u.centre for u in unknowns]),
-        prior_spread=jnp.array([u.spread if u.prior != "flat" else 1.0 for u in unknowns]),
-        prior_weight=jnp.array([0.0 if u.prior == "flat" else 1.0 for u in unknowns]),
-        prior_log=jnp.array([1.0 if u.prior == "lognormal" else 0.0 for u in unknowns]),
+    uncorrected = np.sum(crush_energy / crush_correction)
+    # Assembled in NumPy on the host, moved to JAX arrays in one transfer.
+    evidence = jax.device_put(
+        Evidence(
+            rest=rest,
+            rest_sd=rest_sd,
+            rest_weight=rest_weight,
+            crush_energy=crush_energy,
+            crush_correction=crush_correction,
+            crush_sd=np.asarray(case.solve.crush_energy_sd * max(uncorrected, 1.0)),
+            crush_weight=1.0 if crush_available else 0.0,
+            edr_speed=edr["speed"],
+            edr_speed_sd=edr["speed_sd"],
+            edr_speed_weight=edr["speed_w"],
+            edr_speed_gain=edr["speed_gain"],
+            edr_delta_v=edr["dv"],
+            edr_delta_v_sd=edr["dv_sd"],
+            edr_delta_v_weight=edr["dv_w"],
+            edr_longitudinal=edr["longitudinal"],
+            edr_position=edr["position"],
+            separation_velocity=separation["velocity"],
+            separation_velocity_sd=separation["velocity_sd"],
+            separation_velocity_weight=separation["velocity_w"],
+            separation_yaw_rate=separation["yaw_rate"],
+            separation_yaw_rate_sd=separation["yaw_rate_sd"],
+            separation_yaw_rate_weight=separation["yaw_rate_w"],
+            travel_direction=separation["direction"],
+            travel_direction_sd=separation["direction_sd"],
+            travel_direction_weight=separation["direction_w"],
+            prior_centre=np.array([u.centre for u in unknowns]),
+            prior_spread=np.array([u.spread if u.prior != "flat" else 1.0 for u in unknowns]),
+            prior_weight=np.array([0.0 if u.prior == "flat" else 1.0 for u in unknowns]),
+            prior_log=np.array([1.0 if u.prior == "lognormal" else 0.0 for u in unknowns]),
+        )
     )
     return Problem(
         case=case,
@@ -650,12 +655,12 @@ def build_problem(case: Case, settings: Settings | None = None) -> Problem:
         evidence=evidence,
         crush_available=crush_available,
         notes=notes,
-        spin2=(
-            jnp.array([spin2_parameters(case, spec) for spec in _in_both_slots(specs)])
+        spin2=jnp.asarray(
+            [spin2_parameters(case, spec) for spec in _in_both_slots(specs)]
             if trajectories
-            else jnp.full((2, 4), jnp.nan)
+            else np.full((2, 4), np.nan)
         ),
-        damage_delta_v=_damage_delta_v(case, specs, keywords["restitution"]) if crush_available else None,
+        damage_delta_v=_damage_delta_v(specs, damage, keywords["restitution"]) if crush_available else None,
     )
 
 
@@ -666,12 +671,12 @@ def _in_both_slots(specs) -> list:
     return [vehicle if spec is None else spec for spec in specs]
 
 
-def _damage_delta_v(case: Case, specs, restitution: float) -> Array:
+def _damage_delta_v(specs, damage: list[CrushResult], restitution: float) -> Array:
     """[m/s] (2,) each slot's damage-only delta-V (seed 001, eqs. 35, 36, times 1 + e): of both
     vehicles, or against a fixed partner the vehicle's rigid-barrier delta-V and 0 in the object's."""
     moving = [spec for spec in specs if spec is not None]
-    results = iter(analyse_case(moving, restitution, case.impact))
-    return jnp.array([0.0 if spec is None else next(results).delta_v for spec in specs])
+    results = iter(with_damage_delta_v(moving, damage, restitution))
+    return jnp.asarray([0.0 if spec is None else next(results).delta_v for spec in specs])
 
 
 def _impacting_vehicles(case: Case) -> tuple[str, str]:
@@ -699,49 +704,58 @@ def _impacting_vehicles(case: Case) -> tuple[str, str]:
     return impact_ids
 
 
-def _rest_evidence(specs) -> tuple[Array, Array, Array]:
+def _rest_evidence(specs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Measured rest (x, y, heading) of each vehicle (2, 3), their sds, and a weight 1 where given
     (0 in a fixed partner's slot: an object has no rest position)."""
-    rest = jnp.zeros((2, 3))
-    rest_sd = jnp.ones((2, 3))
-    rest_weight = jnp.zeros(2)
+    rest, rest_sd, rest_weight = np.zeros((2, 3)), np.ones((2, 3)), np.zeros(2)
     for i, spec in enumerate(specs):
         if spec is not None and spec.rest is not None:
-            rest = rest.at[i].set(jnp.array([spec.rest.x, spec.rest.y, spec.rest.heading]))
-            rest_sd = rest_sd.at[i].set(jnp.array([spec.rest.x_sd, spec.rest.y_sd, spec.rest.heading_sd]))
-            rest_weight = rest_weight.at[i].set(1.0)
+            rest[i] = spec.rest.x, spec.rest.y, spec.rest.heading
+            rest_sd[i] = spec.rest.x_sd, spec.rest.y_sd, spec.rest.heading_sd
+            rest_weight[i] = 1.0
     return rest, rest_sd, rest_weight
 
 
-def _crush_evidence(case: Case, specs) -> tuple[Array, Array, bool, tuple[str, ...]]:
-    """Each vehicle's CRASH3 crush energy [J] (2,) and energy correction factor (2,), whether every
-    impacting vehicle has a profile (both, or the one against a fixed object, whose slot carries no
-    energy: it takes no crush), and a note if only one of two has."""
+def _damage_analysis(case: Case, specs) -> tuple[list[CrushResult] | None, tuple[str, ...]]:
+    """The damage analysis (:func:`invrecon.workflows.damage.analyse_vehicle`) of each impacting
+    vehicle where every one has a profile (both, or the one against a fixed object, whose slot
+    carries no energy: it takes no crush), else None and a note if only one of two has."""
     with_crush = [spec.crush is not None for spec in specs if spec is not None]
     if all(with_crush):
         centres = impact_centres(case.impact)
-        energies, factors = jnp.zeros(2), jnp.ones(2)
-        for i, spec in enumerate(specs):
-            if spec is not None:
-                result = analyse_vehicle(spec, f"vehicles[{case.vehicles.index(spec)}]", centres.get(spec.id))
-                energies = energies.at[i].set(result.energy)
-                factors = factors.at[i].set(result.correction_factor)
-        return energies, factors, True, ()
+        return [
+            analyse_vehicle(spec, f"vehicles[{case.vehicles.index(spec)}]", centres.get(spec.id))
+            for spec in specs
+            if spec is not None
+        ], ()
     notes = ()
     if any(with_crush):
         notes = (
             "crush energy not used: only one impacting vehicle has a crush profile, and the impact's "
             "normal energy loss is the two vehicles' crush together",
         )
-    return jnp.zeros(2), jnp.ones(2), False, notes
+    return None, notes
 
 
-def _edr_evidence(case: Case, impact_ids: tuple[str, str]) -> dict[str, Array]:
+def _crush_evidence(specs, damage: list[CrushResult] | None) -> tuple[np.ndarray, np.ndarray]:
+    """Each slot's CRASH3 crush energy [J] (2,) and energy correction factor (2,): the damage
+    analysis's, 0 and 1 where there is none (a fixed partner's slot, or no usable profiles)."""
+    energies, factors = np.zeros(2), np.ones(2)
+    if damage is not None:
+        results = iter(damage)
+        for i, spec in enumerate(specs):
+            if spec is not None:
+                result = next(results)
+                energies[i], factors[i] = result.energy, result.correction_factor
+    return energies, factors
+
+
+def _edr_evidence(case: Case, impact_ids: tuple[str, str]) -> dict[str, np.ndarray]:
     """The ``[[edr]]`` readings per impacting vehicle: speed and delta-V with sds and weights."""
-    edr = {name: jnp.zeros(2) for name in ("speed", "speed_w", "speed_gain", "dv", "dv_w", "longitudinal")}
-    edr["speed_sd"] = jnp.ones(2)
-    edr["dv_sd"] = jnp.ones(2)
-    edr["position"] = jnp.zeros((2, 2))
+    edr = {name: np.zeros(2) for name in ("speed", "speed_w", "speed_gain", "dv", "dv_w", "longitudinal")}
+    edr["speed_sd"] = np.ones(2)
+    edr["dv_sd"] = np.ones(2)
+    edr["position"] = np.zeros((2, 2))
     moving = [vid for vid in impact_ids if case.fixed_object(vid) is None]
     for index, record in enumerate(case.edr):
         if case.fixed_object(record.vehicle) is not None:
@@ -756,44 +770,40 @@ def _edr_evidence(case: Case, impact_ids: tuple[str, str]) -> dict[str, Array]:
             )
         i = impact_ids.index(record.vehicle)
         if record.speed is not None:
-            edr["speed"] = edr["speed"].at[i].set(abs(record.speed))
-            edr["speed_sd"] = edr["speed_sd"].at[i].set(record.speed_sd)
-            edr["speed_w"] = edr["speed_w"].at[i].set(1.0)
-            gain = record.braking_deceleration * STANDARD_GRAVITY * record.sample_time
-            edr["speed_gain"] = edr["speed_gain"].at[i].set(gain)
+            edr["speed"][i] = abs(record.speed)
+            edr["speed_sd"][i] = record.speed_sd
+            edr["speed_w"][i] = 1.0
+            edr["speed_gain"][i] = record.braking_deceleration * STANDARD_GRAVITY * record.sample_time
         if record.delta_v is not None:
-            longitudinal = 1.0 if record.delta_v_component == "longitudinal" else 0.0
-            edr["dv"] = edr["dv"].at[i].set(record.delta_v)
-            edr["dv_sd"] = edr["dv_sd"].at[i].set(record.delta_v_sd)
-            edr["dv_w"] = edr["dv_w"].at[i].set(1.0)
-            edr["longitudinal"] = edr["longitudinal"].at[i].set(longitudinal)
-            edr["position"] = edr["position"].at[i].set(jnp.array(record.position))
+            edr["dv"][i] = record.delta_v
+            edr["dv_sd"][i] = record.delta_v_sd
+            edr["dv_w"][i] = 1.0
+            edr["longitudinal"][i] = 1.0 if record.delta_v_component == "longitudinal" else 0.0
+            edr["position"][i] = record.position
     return edr
 
 
-def _separation_evidence(case: Case, impact_ids: tuple[str, str]) -> dict[str, Array]:
+def _separation_evidence(case: Case, impact_ids: tuple[str, str]) -> dict[str, np.ndarray]:
     """The ``[solve.vehicles.separation]`` measurements per impacting vehicle, with sds and weights."""
-    out = {
-        name: jnp.zeros(2) for name in ("velocity_w", "yaw_rate", "yaw_rate_w", "direction", "direction_w")
-    }
-    out["velocity"] = jnp.zeros((2, 2))
-    out.update({name: jnp.ones(2) for name in ("velocity_sd", "yaw_rate_sd", "direction_sd")})
+    out = {name: np.zeros(2) for name in ("velocity_w", "yaw_rate", "yaw_rate_w", "direction", "direction_w")}
+    out["velocity"] = np.zeros((2, 2))
+    out.update({name: np.ones(2) for name in ("velocity_sd", "yaw_rate_sd", "direction_sd")})
     for spec in case.solve.vehicles:
         evidence, i = spec.separation, impact_ids.index(spec.id)
         if evidence is None:
             continue
         if evidence.velocity is not None:
-            out["velocity"] = out["velocity"].at[i].set(jnp.array(evidence.velocity))
-            out["velocity_sd"] = out["velocity_sd"].at[i].set(evidence.velocity_sd)
-            out["velocity_w"] = out["velocity_w"].at[i].set(1.0)
+            out["velocity"][i] = evidence.velocity
+            out["velocity_sd"][i] = evidence.velocity_sd
+            out["velocity_w"][i] = 1.0
         if evidence.yaw_rate is not None:
-            out["yaw_rate"] = out["yaw_rate"].at[i].set(evidence.yaw_rate)
-            out["yaw_rate_sd"] = out["yaw_rate_sd"].at[i].set(evidence.yaw_rate_sd)
-            out["yaw_rate_w"] = out["yaw_rate_w"].at[i].set(1.0)
+            out["yaw_rate"][i] = evidence.yaw_rate
+            out["yaw_rate_sd"][i] = evidence.yaw_rate_sd
+            out["yaw_rate_w"][i] = 1.0
         if evidence.travel_direction is not None:
-            out["direction"] = out["direction"].at[i].set(evidence.travel_direction)
-            out["direction_sd"] = out["direction_sd"].at[i].set(evidence.travel_direction_sd)
-            out["direction_w"] = out["direction_w"].at[i].set(1.0)
+            out["direction"][i] = evidence.travel_direction
+            out["direction_sd"][i] = evidence.travel_direction_sd
+            out["direction_w"][i] = 1.0
     return out
 
 
@@ -816,26 +826,29 @@ def _known_inputs(case: Case, specs, impact_vehicles, keywords: dict, trajectori
                 spec.require_chassis("the solve to the rest positions")
         stacked_vehicles = _stack([vehicle_model(spec) for spec in _in_both_slots(specs)])
         stacked_wheels = _stack([wheel_conditions(spec) for spec in _in_both_slots(specs)])
-    return Known(
-        vehicles=stacked_vehicles,
-        wheels=stacked_wheels,
-        not_locked=None if stacked_wheels is None else 1.0 - stacked_wheels.locked,
-        scene=scene_from_case(case),
-        impact_centre=jnp.stack([v.impact_centre for v in impact_vehicles]),
-        heading=jnp.array([float(v.heading) for v in impact_vehicles]),
-        yaw_rate=jnp.array([float(v.yaw_rate) for v in impact_vehicles]),
-        position=jnp.array(places),
-        crush_plane_angle=jnp.asarray(keywords["crush_plane_angle"]),
-        speed=jnp.array([float(jnp.linalg.norm(v)) for v in velocities]),
-        direction=jnp.array([_approach_direction(v) for v in impact_vehicles]),
-        restitution=jnp.asarray(keywords["restitution"]),
-        impulse=jnp.asarray(keywords.get("impulse_ratio_fraction", keywords.get("impulse_ratio"))),
-        impact_offset=jnp.asarray(0.0),
-        friction=jnp.asarray(case.scene.friction),
-        mass=jnp.array([float(v.mass) for v in impact_vehicles]),
-        yaw_inertia=jnp.array([float(v.yaw_inertia) for v in impact_vehicles]),
-        stiffness=jnp.ones(2),
-        wheel_drag=jnp.zeros(2),
+    # Assembled in NumPy on the host, moved to JAX arrays in one transfer.
+    return jax.device_put(
+        Known(
+            vehicles=stacked_vehicles,
+            wheels=stacked_wheels,
+            not_locked=None if stacked_wheels is None else 1.0 - stacked_wheels.locked,
+            scene=scene_from_case(case),
+            impact_centre=np.stack([np.asarray(v.impact_centre) for v in impact_vehicles]),
+            heading=np.array([float(v.heading) for v in impact_vehicles]),
+            yaw_rate=np.array([float(v.yaw_rate) for v in impact_vehicles]),
+            position=np.array(places),
+            crush_plane_angle=float(keywords["crush_plane_angle"]),
+            speed=np.array([float(np.linalg.norm(np.asarray(v))) for v in velocities]),
+            direction=np.array([_approach_direction(v) for v in impact_vehicles]),
+            restitution=float(keywords["restitution"]),
+            impulse=float(keywords.get("impulse_ratio_fraction", keywords.get("impulse_ratio"))),
+            impact_offset=0.0,
+            friction=float(case.scene.friction),
+            mass=np.array([float(v.mass) for v in impact_vehicles]),
+            yaw_inertia=np.array([float(v.yaw_inertia) for v in impact_vehicles]),
+            stiffness=np.ones(2),
+            wheel_drag=np.zeros(2),
+        )
     )
 
 
@@ -846,8 +859,8 @@ def _approach_direction(vehicle: ImpactVehicle) -> float:
 
 
 def _stack(trees):
-    """Two pytrees of the same structure stacked leaf by leaf (leading axis 2)."""
-    return jax.tree_util.tree_map(lambda a, b: jnp.stack([a, b]), *trees)
+    """Two pytrees of the same structure stacked leaf by leaf (leading axis 2), in NumPy."""
+    return jax.tree_util.tree_map(lambda a, b: np.stack([a, b]), *trees)
 
 
 def _unknowns(case: Case, impact_ids, specs, known: Known, impulse_kind: str, crush_available: bool):

@@ -454,7 +454,7 @@ def _solve_starts(
         first = main.result()
     if others is None:
         return first
-    batch = jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a, b]), first, others)
+    batch = jax.tree_util.tree_map(lambda a, b: np.concatenate([a, b]), first, others)
     return _run_on(problem, batch, limit - cap)
 
 
@@ -470,13 +470,11 @@ def _run_on(problem: Problem, batch: LeastSquaresResult, iterations: int) -> Lea
         return batch
     more = solve_starts(problem, np.asarray(batch.theta)[rows], [iterations] * len(rows))
     added = {"iterations", "evaluations", "residual_evaluations"}
-    index = jnp.asarray(rows)
 
-    def merged(field: str) -> jax.Array:
-        value = getattr(more, field)
-        if field in added:
-            value = value + getattr(batch, field)[index]
-        return getattr(batch, field).at[index].set(value)
+    def merged(field: str) -> np.ndarray:
+        value = np.array(getattr(batch, field))
+        value[rows] = getattr(more, field) + (value[rows] if field in added else 0)
+        return value
 
     return LeastSquaresResult(*(merged(field) for field in LeastSquaresResult._fields))
 
@@ -529,7 +527,7 @@ def _rescued(problem: Problem, batch: LeastSquaresResult) -> LeastSquaresResult:
     seeds = points[np.argsort(np.where(np.isfinite(objectives), objectives, np.inf))[:RESCUE_STARTS]]
     limit = problem.case.solve.max_iterations
     more = solve_starts(problem, seeds, [limit] * len(seeds))
-    return jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a, b]), batch, more)
+    return jax.tree_util.tree_map(lambda a, b: np.concatenate([a, b]), batch, more)
 
 
 def _screened_starts(
@@ -583,14 +581,18 @@ def _sobol(dimensions: int, count: int) -> np.ndarray:
 
 def _objectives(problem: Problem, points: np.ndarray) -> np.ndarray:
     values = exported_call(
-        objective_batch, (problem.structure,), problem.known, problem.evidence, jnp.asarray(points)
+        objective_batch,
+        (problem.structure,),
+        problem.known,
+        problem.evidence,
+        np.asarray(points, dtype=float),
     )
     return np.asarray(values)
 
 
 def _assemble(problem, method, ok, message, theta, objective, basins, estimate, iterations, evaluations):
-    values, G, prediction, r, jacobian = exported_call(
-        _at_optimum, (problem.structure,), problem.known, problem.evidence, jnp.asarray(theta)
+    values, G, prediction, r, jacobian = jax.device_get(
+        exported_call(_at_optimum, (problem.structure,), problem.known, problem.evidence, np.asarray(theta))
     )
     cov, warnings = laplace_covariance(problem, jacobian)
     derived = _estimates(np.asarray(values), cov, np.asarray(G))
@@ -621,7 +623,7 @@ def _assemble(problem, method, ok, message, theta, objective, basins, estimate, 
             delta_v_longitudinal=per["dv_long"][i],
             delta_v_lateral=per["dv_lat"][i],
             pdof=per["pdof"][i],
-            clock=int(clock_direction(per["pdof"][i].value)),
+            clock=int(_clock_direction(per["pdof"][i].value)),
             ees=per["ees"][i] if problem.crush_available else None,
             separation_velocity=(per["vx"][i].value, per["vy"][i].value),
             separation_yaw_rate=per["yaw_rate"][i].value,
@@ -690,6 +692,12 @@ def active_residuals(problem: Problem) -> list[bool]:
     return active
 
 
+_clock_direction = jax.jit(clock_direction)
+_unrotate = jax.jit(unrotate)
+# Compiled as one function each: run eagerly, each operation would be a dispatch of its own (and, in a
+# new process, a compilation of its own).
+
+
 def _crash3_result(problem: Problem, estimate: Crash3Estimate) -> Result:
     vehicles = {}
     for i, vid in problem.moving:
@@ -697,7 +705,7 @@ def _crash3_result(problem: Problem, estimate: Crash3Estimate) -> Result:
         direction = float(problem.known.direction[i])
         impact_velocity = estimate.impact_speed[i] * np.array([math.cos(direction), math.sin(direction)])
         change = estimate.separation_velocity[i] - impact_velocity
-        longitudinal, lateral = (float(x) for x in unrotate(heading, change))
+        longitudinal, lateral = (float(x) for x in _unrotate(heading, change))
         pdof = math.atan2(-lateral, -longitudinal)
         spec = problem.case.vehicle(vid)
         ees = None
@@ -711,7 +719,7 @@ def _crash3_result(problem: Problem, estimate: Crash3Estimate) -> Result:
             delta_v_longitudinal=Estimate(float(longitudinal)),
             delta_v_lateral=Estimate(float(lateral)),
             pdof=Estimate(pdof),
-            clock=int(clock_direction(pdof)),
+            clock=int(_clock_direction(pdof)),
             ees=ees,
             separation_velocity=tuple(float(v) for v in estimate.separation_velocity[i]),
             separation_yaw_rate=float(estimate.separation_yaw_rate[i]),

@@ -31,6 +31,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 import optax
 from jax import Array
 
@@ -421,7 +422,8 @@ def solve_starts(problem: Problem, starts: Array, max_iterations: Sequence[int])
 
     Unbatched, a rejected trial costs one residual evaluation (under ``vmap`` the Jacobian would be
     evaluated at every trial), and on a CPU each call runs on its calling thread, so that one thread
-    per core solves that many starts at once. ``max_iterations[k]`` caps start ``k``.
+    per core solves that many starts at once. ``max_iterations[k]`` caps start ``k``. The results
+    come back to the host: NumPy leaves, with a leading axis of starts.
     """
 
     def run(k: int) -> LeastSquaresResult:
@@ -430,16 +432,16 @@ def solve_starts(problem: Problem, starts: Array, max_iterations: Sequence[int])
             (problem.structure,),
             problem.known,
             problem.evidence,
-            jnp.asarray(starts[k]),
+            np.asarray(starts[k], dtype=float),
             problem.lower,
             problem.upper,
             problem.scale,
-            jnp.asarray(max_iterations[k]),
+            np.asarray(max_iterations[k]),
         )
 
     with ThreadPoolExecutor(max_workers=max(1, min(len(starts), os.cpu_count() or 1))) as pool:
-        results = list(pool.map(lambda k: jax.block_until_ready(run(k)), range(len(starts))))
-    return jax.tree_util.tree_map(lambda *leaves: jnp.stack(leaves), *results)
+        results = list(pool.map(lambda k: jax.device_get(run(k)), range(len(starts))))
+    return jax.tree_util.tree_map(lambda *leaves: np.stack(leaves), *results)
 
 
 @partial(jax.jit, static_argnames=("structure",))

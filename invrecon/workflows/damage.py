@@ -5,9 +5,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
-import jax.numpy as jnp
+import jax
+import numpy as np
 
 from invrecon.case.crush import CrushEvidence
 from invrecon.config import enable_float64
@@ -63,6 +65,53 @@ def impact_centres(impact: Any) -> dict[str, tuple[float, float]]:
     return {entry.id: tuple(entry.impact_centre) for entry in impact.vehicles}
 
 
+_DAMAGE_NUMBERS = ("angle", "factor", "plain", "energy", "arm", "gamma", "ees")
+
+
+@partial(jax.jit, static_argnames=("side", "correction", "through_centroid"))
+def _damage_numbers(
+    depths,
+    width,
+    A,
+    B,
+    G,
+    pdof,
+    offset,
+    distance,
+    friction,
+    mass,
+    radius_of_gyration,
+    centre,
+    *,
+    side,
+    correction,
+    through_centroid,
+) -> dict[str, jax.Array]:
+    """The numbers of one vehicle's damage analysis, compiled as one function (the models one by one
+    would each be an eager dispatch): the correction angle and factor (eq. 34 or the revised factor),
+    the crush energy before (eq. 5) and after the factor, the signed moment arm through the damage
+    centroid (or ``centre``, the impact centre, where not ``through_centroid``), the effective-mass
+    factor gamma (eq. 36) and the EES."""
+    angle = crush.crush_direction_angle(pdof, side)
+    factor = crush.energy_correction_factor(angle, correction, friction)
+    plain = crush.crush_energy(depths, width, A, B, G)
+    if through_centroid:
+        x, y = crush.damage_centroid(depths, width, offset, distance, side)
+    else:
+        x, y = centre[0], centre[1]
+    arm = crush.signed_moment_arm(pdof, x, y)
+    energy = factor * plain
+    return {
+        "angle": angle,
+        "factor": factor,
+        "plain": plain,
+        "energy": energy,
+        "arm": arm,
+        "gamma": crush.effective_mass_factor(radius_of_gyration, arm),
+        "ees": crush.energy_equivalent_speed(energy, mass),
+    }
+
+
 def analyse_vehicle(
     vehicle: Any, field: str, impact_centre: tuple[float, float] | None = None
 ) -> CrushResult:
@@ -97,25 +146,29 @@ def analyse_vehicle(
             "impact_centre, or use moment_arm = 'centroid' (the damage centroid, CRASH3)"
         )
     A, B, G = evidence.coefficients()
-    depths = jnp.asarray(evidence.model_depths())
     pdof = evidence.principal_direction()
-    angle = float(crush.crush_direction_angle(pdof, evidence.side))
+    through_centroid = evidence.moment_arm != "impact_centre"
+    numbers = jax.device_get(
+        _damage_numbers(
+            np.asarray(evidence.model_depths(), dtype=float),
+            *(float(v) for v in (evidence.width, A, B, G, pdof, evidence.offset, distance)),
+            evidence.friction,
+            vehicle.mass_kg,
+            math.sqrt(vehicle.yaw_inertia / vehicle.mass_kg),
+            np.asarray((0.0, 0.0) if through_centroid else impact_centre, dtype=float),
+            side=evidence.side,
+            correction=evidence.energy_correction,
+            through_centroid=through_centroid,
+        )
+    )
+    angle, factor, plain, energy, arm, gamma, ees = (float(numbers[k]) for k in _DAMAGE_NUMBERS)
     limit = correction_angle_limit(evidence.energy_correction)
     used = max(-limit, min(limit, angle))
-    factor = crush.energy_correction_factor(angle, evidence.energy_correction, evidence.friction)
-    plain = crush.crush_energy(depths, evidence.width, A, B, G)
-    energy = factor * plain
-    if evidence.moment_arm == "impact_centre":
-        x, y = impact_centre
-    else:
-        x, y = crush.damage_centroid(depths, evidence.width, evidence.offset, distance, evidence.side)
-    arm = float(crush.signed_moment_arm(pdof, x, y))
-    gamma = crush.effective_mass_factor(math.sqrt(vehicle.yaw_inertia / vehicle.mass_kg), arm)
     warnings = ()
     if not any(evidence.depths):
         warnings = (
             f"{field}.crush.depths: every depth is 0, so no residual crush was measured; the energy "
-            f"({float(energy):.0f} J) and the EES come from the G term alone (the energy absorbed "
+            f"({energy:.0f} J) and the EES come from the G term alone (the energy absorbed "
             "without permanent crush), not from the damage",
         )
     notes = ()
@@ -123,19 +176,19 @@ def analyse_vehicle(
         notes = (
             f"{field}.crush: the principal force is {math.degrees(angle):.1f} deg from the normal of "
             f"the {FACE_NAMES[evidence.side]}; the {evidence.energy_correction} energy correction "
-            f"factor took {math.degrees(used):.0f} deg, its cap (factor {float(factor):.3f}), while the "
+            f"factor took {math.degrees(used):.0f} deg, its cap (factor {factor:.3f}), while the "
             "moment arm and the delta-V direction use the full PDOF",
         )
     return CrushResult(
         vehicle_id=vehicle.id,
-        energy=float(energy),
-        ees=float(crush.energy_equivalent_speed(energy, vehicle.mass_kg)),
-        correction_factor=float(factor),
+        energy=energy,
+        ees=ees,
+        correction_factor=factor,
         pdof=float(math.remainder(pdof, 2 * math.pi)),
         moment_arm=abs(arm),
-        gamma=float(gamma),
+        gamma=gamma,
         warnings=warnings,
-        energy_uncorrected=float(plain),
+        energy_uncorrected=plain,
         correction_angle=angle,
         correction_angle_used=used,
         moment_arm_signed=arm,
@@ -147,37 +200,64 @@ def analyse_vehicle(
 def analyse_case(vehicles: list[Any], restitution: float = 0.0, impact: Any = None) -> list[CrushResult]:
     """Damage analysis of the vehicles with crush evidence.
 
-    Two vehicles: the approach-period delta-V of each from the total energy and the effective
-    masses (seed 001, eqs. 35, 36), times (1 + e) with restitution. One vehicle: a fixed rigid
-    barrier (eq. 35 with M2 -> infinity). More than two: energies only. With a delta-V, its
-    components along the principal force and the change of yaw rate M dV h / I. ``impact`` is the
-    case's ``[impact]`` section, whose impact centres ``crush.moment_arm = "impact_centre"`` uses.
+    Each vehicle by :func:`analyse_vehicle`, then the delta-V by :func:`with_damage_delta_v`.
+    ``impact`` is the case's ``[impact]`` section, whose impact centres
+    ``crush.moment_arm = "impact_centre"`` uses.
     """
     centres = impact_centres(impact)
     indexed = [(i, v) for i, v in enumerate(vehicles) if getattr(v, "crush", None) is not None]
     results = [analyse_vehicle(v, f"vehicles[{i}]", centres.get(v.id)) for i, v in indexed]
+    return with_damage_delta_v([v for _, v in indexed], results, restitution)
+
+
+def with_damage_delta_v(
+    vehicles: list[Any], results: list[CrushResult], restitution: float
+) -> list[CrushResult]:
+    """The results of :func:`analyse_vehicle` with each vehicle's damage-only delta-V.
+
+    Two vehicles: the approach-period delta-V of each from the total energy and the effective
+    masses (seed 001, eqs. 35, 36), times (1 + e) with restitution. One vehicle: a fixed rigid
+    barrier (eq. 35 with M2 -> infinity). More than two: energies only (the results unchanged).
+    With a delta-V, its components along the principal force and the change of yaw rate
+    M dV h / I.
+    """
     if len(results) == 2:
-        (_, v1), (_, v2) = indexed
-        r1, r2 = results
-        dv1, dv2 = crush.damage_delta_v_with_restitution(
+        (v1, v2), (r1, r2) = vehicles, results
+        dv1, dv2 = _pair_delta_v(
             r1.energy + r2.energy, v1.mass_kg, v2.mass_kg, restitution, r1.gamma, r2.gamma
         )
-        results = [_with(r1, v1, float(dv1)), _with(r2, v2, float(dv2))]
-    elif len(results) == 1:
-        (_, v1), r1 = indexed[0], results[0]
-        dv = crush.barrier_delta_v(r1.energy, v1.mass_kg, r1.gamma, restitution)
-        results = [_with(r1, v1, float(dv))]
+        return [_with(r1, v1, float(dv1)), _with(r2, v2, float(dv2))]
+    if len(results) == 1:
+        (v1,), (r1,) = vehicles, results
+        return [_with(r1, v1, float(_barrier_delta_v(r1.energy, v1.mass_kg, r1.gamma, restitution)))]
     return results
 
 
+_pair_delta_v = jax.jit(crush.damage_delta_v_with_restitution)
+_barrier_delta_v = jax.jit(crush.barrier_delta_v)
+
+
+@jax.jit
+def _delta_v_numbers(delta_v, pdof, mass, yaw_inertia, arm) -> tuple[jax.Array, jax.Array, jax.Array]:
+    """(longitudinal, lateral) delta-V components and the change of yaw rate, as one function."""
+    longitudinal, lateral = crush.delta_v_components(delta_v, pdof)
+    return longitudinal, lateral, crush.yaw_rate_change(mass, yaw_inertia, delta_v, arm)
+
+
 def _with(result: CrushResult, vehicle: Any, delta_v: float) -> CrushResult:
-    longitudinal, lateral = crush.delta_v_components(delta_v, result.pdof)
-    yaw = crush.yaw_rate_change(vehicle.mass_kg, vehicle.yaw_inertia, delta_v, result.moment_arm_signed)
+    longitudinal, lateral, yaw = (
+        float(v)
+        for v in jax.device_get(
+            _delta_v_numbers(
+                delta_v, result.pdof, vehicle.mass_kg, vehicle.yaw_inertia, result.moment_arm_signed
+            )
+        )
+    )
     return CrushResult(
         **{
             **result.__dict__,
             "delta_v": delta_v,
-            "delta_v_components": (float(longitudinal), float(lateral)),
-            "delta_yaw_rate": float(yaw),
+            "delta_v_components": (longitudinal, lateral),
+            "delta_yaw_rate": yaw,
         }
     )
