@@ -9,9 +9,13 @@ reads only the (checked) unit, so no arithmetic in a case file is ever evaluated
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import os
 import re
+import tempfile
+import threading
 from functools import cache
 from pathlib import Path
 from tokenize import TokenError
@@ -29,7 +33,8 @@ def registry() -> pint.UnitRegistry:
     Where JAX's persistent compilation cache is switched on by its environment variable (the
     ``invrecon`` command sets ``JAX_COMPILATION_CACHE_DIR``, :mod:`invrecon.config`), pint keeps its
     parsed definitions in ``pint/`` beside it: a later process reads them back in about 15 ms instead
-    of parsing them again (about 0.2 s)."""
+    of parsing them again (about 0.2 s). The conversion factor of each unit expression read is kept
+    there too (:func:`_multiplier`)."""
     import pint
 
     folder = os.environ.get("JAX_COMPILATION_CACHE_DIR")
@@ -156,12 +161,15 @@ class UnitError(ValueError):
     """A quantity whose unit or value does not fit what the field expects."""
 
 
+def _check_kind(kind: str) -> None:
+    if kind not in SI_UNITS:
+        raise KeyError(f"unknown quantity kind {kind!r}; known: {sorted(SI_UNITS)}")
+
+
 @cache
 def _si_unit(kind: str) -> pint.Unit:
-    try:
-        return registry().Unit(SI_UNITS[kind])
-    except KeyError as err:
-        raise KeyError(f"unknown quantity kind {kind!r}; known: {sorted(SI_UNITS)}") from err
+    _check_kind(kind)
+    return registry().Unit(SI_UNITS[kind])
 
 
 def to_si(value: object, kind: str, *, largest: float = LARGEST_MAGNITUDE) -> float:
@@ -194,7 +202,7 @@ def to_si(value: object, kind: str, *, largest: float = LARGEST_MAGNITUDE) -> fl
         so that ``"13000 lbf"`` is not a cornering stiffness), or the value is not finite or exceeds
         ``largest``.
     """
-    unit = _si_unit(kind)
+    _check_kind(kind)
     if isinstance(value, bool):
         raise UnitError(f"expected {_NAMES[kind]} (a number or a quantity string), got a boolean")
     if isinstance(value, int | float):
@@ -206,7 +214,7 @@ def to_si(value: object, kind: str, *, largest: float = LARGEST_MAGNITUDE) -> fl
                 f"an integer of about 10^{size} is beyond any physical value of {_NAMES[kind]}"
             ) from err
     elif isinstance(value, str):
-        magnitude = _parse_string(value, kind, unit)
+        magnitude = _parse_string(value, kind)
     else:
         raise UnitError(
             f"expected {_NAMES[kind]}: a number (SI) or a string with a unit, got {type(value).__name__}"
@@ -216,12 +224,12 @@ def to_si(value: object, kind: str, *, largest: float = LARGEST_MAGNITUDE) -> fl
     if abs(magnitude) > largest:
         raise UnitError(
             f"{value!r} is beyond any physical value of {_NAMES[kind]} "
-            f"({magnitude:.6g} {unit:~P}, more than {largest:g} in magnitude)"
+            f"({magnitude:.6g} {_si_unit(kind):~P}, more than {largest:g} in magnitude)"
         )
     return magnitude
 
 
-def _parse_string(text: str, kind: str, unit: pint.Unit) -> float:
+def _parse_string(text: str, kind: str) -> float:
     """The SI magnitude of a quantity string (see :func:`to_si` for the form it must take)."""
     if len(text) > MAX_TEXT_LENGTH:
         raise UnitError(f"{text[:20]!r}... is longer than {MAX_TEXT_LENGTH} characters; no quantity is")
@@ -237,7 +245,7 @@ def _parse_string(text: str, kind: str, unit: pint.Unit) -> float:
             return float(number.group())
         raise UnitError(
             f"{text!r} has no unit; write it with one, such as {_example(number.group(), kind)!r}, "
-            f"or give a bare number for SI ({unit:~P})"
+            f"or give a bare number for SI ({_si_unit(kind):~P})"
         )
     if rest[0] not in " \t":
         raise UnitError(_form_message(text, kind))
@@ -245,25 +253,81 @@ def _parse_string(text: str, kind: str, unit: pint.Unit) -> float:
     factor = _multiplier(expression, kind)
     if factor is not None:
         return float(number.group()) * factor
-    return _converted(text, number.group(), expression, kind, unit)
+    return _converted(text, number.group(), expression, kind)
 
 
 @cache
 def _multiplier(expression: str, kind: str) -> float | None:
     """The SI magnitude of one ``expression`` of ``kind`` where the unit converts by a factor alone
     (pint turns 0, 1 and 2 of it into 0, f and 2 f), else None; None too where the expression is
-    refused, so that reading the whole string says why. Cached: a case file repeats a few units many
-    times, and pint takes about half a millisecond to read and convert each."""
+    refused, so that reading the whole string says why.
+
+    Kept in the process (a case file repeats a few units many times, and pint takes about half a
+    millisecond to read and convert each) and, where pint's cache folder is on (:func:`registry`), in
+    :func:`_factor_file` for later processes: one that finds all its units there never imports pint
+    (about 0.4 s)."""
+    key = f"{kind} {expression}"
+    known = _known_factors()
+    if key in known:
+        return known[key]
     try:
-        zero, one, two = (_converted(f"{n} {expression}", n, expression, kind, _si_unit(kind)) for n in "012")
+        zero, one, two = (_converted(f"{n} {expression}", n, expression, kind) for n in "012")
     except UnitError:
         return None
-    return one if zero == 0.0 and two == 2.0 * one else None
+    if not (zero == 0.0 and two == 2.0 * one):
+        return None
+    with _FACTORS_LOCK:
+        known[key] = one
+        _write_factors(known)
+    return one
 
 
-def _converted(text: str, number: str, expression: str, kind: str, unit: pint.Unit) -> float:
+_FACTORS_LOCK = threading.Lock()
+
+
+def _factor_file() -> Path | None:
+    """The unit factors' file in pint's cache folder, named for this module's source and pint's
+    version (factors of other code are never read), or None where that folder is off."""
+    folder = os.environ.get("JAX_COMPILATION_CACHE_DIR")
+    if not folder:
+        return None
+    from importlib.metadata import version
+
+    digest = hashlib.sha256(Path(__file__).read_bytes() + version("pint").encode()).hexdigest()[:16]
+    return Path(folder).parent / "pint" / f"unit_factors-{digest}.json"
+
+
+@cache
+def _known_factors() -> dict[str, float]:
+    """The factors of earlier processes (:func:`_factor_file`), as ``{"kind expression": factor}``."""
+    path = _factor_file()
+    try:
+        factors = json.loads(path.read_text(encoding="utf-8")) if path is not None else {}
+    except (OSError, ValueError):
+        return {}
+    return {k: float(v) for k, v in factors.items()} if isinstance(factors, dict) else {}
+
+
+def _write_factors(factors: dict[str, float]) -> None:
+    """Write the factors to :func:`_factor_file` atomically; a folder that cannot be written costs
+    only the time saved."""
+    path = _factor_file()
+    if path is None:
+        return
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        handle, temporary = tempfile.mkstemp(dir=path.parent, suffix=".part")
+        with os.fdopen(handle, "w", encoding="utf-8") as stream:
+            json.dump(factors, stream)
+        os.replace(temporary, path)
+    except OSError:
+        pass
+
+
+def _converted(text: str, number: str, expression: str, kind: str) -> float:
     """The SI magnitude of ``number`` (a plain decimal) in the unit ``expression`` of ``kind``, the
     two parts of the quantity string ``text`` (for messages)."""
+    unit = _si_unit(kind)
     units = _parse_units(text, expression)
     from pint.errors import DimensionalityError, PintError
 

@@ -1,7 +1,9 @@
 """Quantity strings: one plain number and a unit; hostile text fails fast with a UnitError."""
 
 import contextlib
+import json
 import math
+import os
 import re
 import time
 import tomllib
@@ -295,3 +297,41 @@ def test_mutated_quantities_give_a_float_or_a_unit_error(case):
 def test_any_number_written_with_a_unit_reads_back(value):
     assert to_si(f"{value!r} m", "length") == value
     assert to_si(f"{value!r} ft", "length") == pytest.approx(value * FOOT, rel=1e-15, abs=1e-300)
+
+
+_READ_FACTORS = """
+import sys
+from invrecon.units import to_si
+print(repr(to_si("3186 lbf", "force")), repr(to_si("42.1 mph", "speed")), "pint" in sys.modules)
+"""
+
+
+def _read_in_new_process(cache: Path) -> list[str]:
+    import subprocess
+    import sys
+
+    environment = {**os.environ, "JAX_COMPILATION_CACHE_DIR": str(cache / "jax")}
+    done = subprocess.run(
+        [sys.executable, "-c", _READ_FACTORS], env=environment, capture_output=True, text=True, check=True
+    )
+    return done.stdout.split()
+
+
+def test_a_later_process_reads_the_unit_factors_without_pint(tmp_path):
+    first = _read_in_new_process(tmp_path)
+    assert first[2] == "True"  # the first process asked pint
+    assert float(first[0]) == pytest.approx(3186 * POUND_FORCE, rel=1e-12)
+    assert float(first[1]) == pytest.approx(42.1 * MPH, rel=1e-12)
+    (written,) = (tmp_path / "pint").glob("unit_factors-*.json")
+    assert set(json.loads(written.read_text())) == {"force lbf", "speed mph"}
+    second = _read_in_new_process(tmp_path)
+    assert second == [*first[:2], "False"]  # the same floats, and pint never imported
+
+
+def test_a_damaged_unit_factor_file_is_ignored(tmp_path):
+    _read_in_new_process(tmp_path)
+    (written,) = (tmp_path / "pint").glob("unit_factors-*.json")
+    written.write_text("{not json")
+    again = _read_in_new_process(tmp_path)
+    assert again[2] == "True" and float(again[0]) == pytest.approx(3186 * POUND_FORCE, rel=1e-12)
+    assert set(json.loads(written.read_text())) == {"force lbf", "speed mph"}
