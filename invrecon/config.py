@@ -18,6 +18,7 @@ user switches that on with :func:`enable_multi_output_fusion` before JAX's first
 from __future__ import annotations
 
 import os
+import tempfile
 from pathlib import Path
 
 CACHE_DIR_VARIABLE = "INVRECON_CACHE_DIR"
@@ -63,6 +64,16 @@ def compilation_cache_dir() -> Path | None:
         return None if given.strip().lower() in _OFF else Path(given).expanduser()
     base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
     return Path(base) / "invrecon" / "jax"
+
+
+def write_atomically(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file in its folder (made where missing), so that
+    a reader, in this process or another, never sees half a file: the caches' files."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(dir=path.parent, suffix=".part")
+    with os.fdopen(handle, "wb") as stream:
+        stream.write(data)
+    os.replace(temporary, path)
 
 
 def compilation_cache_environment(folder: Path | None) -> dict[str, str]:

@@ -9,17 +9,19 @@ reads only the (checked) unit, so no arithmetic in a case file is ever evaluated
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
 import os
 import re
-import tempfile
 import threading
 from functools import cache
 from pathlib import Path
 from tokenize import TokenError
 from typing import TYPE_CHECKING
+
+from invrecon.config import write_atomically
 
 if TYPE_CHECKING:
     import pint
@@ -285,6 +287,7 @@ def _multiplier(expression: str, kind: str) -> float | None:
 _FACTORS_LOCK = threading.Lock()
 
 
+@cache
 def _factor_file() -> Path | None:
     """The unit factors' file in pint's cache folder, named for this module's source and pint's
     version (factors of other code are never read), or None where that folder is off."""
@@ -314,14 +317,8 @@ def _write_factors(factors: dict[str, float]) -> None:
     path = _factor_file()
     if path is None:
         return
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        handle, temporary = tempfile.mkstemp(dir=path.parent, suffix=".part")
-        with os.fdopen(handle, "w", encoding="utf-8") as stream:
-            json.dump(factors, stream)
-        os.replace(temporary, path)
-    except OSError:
-        pass
+    with contextlib.suppress(OSError):
+        write_atomically(path, json.dumps(factors).encode())
 
 
 def _converted(text: str, number: str, expression: str, kind: str) -> float:

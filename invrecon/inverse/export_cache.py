@@ -24,7 +24,6 @@ from __future__ import annotations
 import hashlib
 import os
 import pickle
-import tempfile
 import threading
 from concurrent.futures import Future
 from functools import cache
@@ -32,6 +31,8 @@ from pathlib import Path
 
 import jax
 import numpy as np
+
+from invrecon.config import write_atomically
 
 _LOCK = threading.Lock()
 _LOADED: dict[str, Future] = {}
@@ -166,7 +167,7 @@ def _made(folder: Path, key: str, fun, static: tuple, treedef, leaves):
         exported = jax.export.deserialize(bytearray(exported_bytes))
     else:
         exported, out_tree = _export(fun, static, treedef, leaves)
-        _write(path, pickle.dumps((bytes(exported.serialize()), out_tree)))
+        write_atomically(path, pickle.dumps((bytes(exported.serialize()), out_tree)))
     shapes = [jax.ShapeDtypeStruct(leaf.shape, leaf.dtype) for leaf in leaves]
     return jax.jit(exported.call).lower(*shapes).compile(), out_tree
 
@@ -183,12 +184,3 @@ def _export(fun, static: tuple, treedef, leaves):
     shapes = [jax.ShapeDtypeStruct(leaf.shape, leaf.dtype) for leaf in leaves]
     exported = jax.export.export(jax.jit(flat))(*shapes)
     return exported, out_tree[0]
-
-
-def _write(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically (a reader never sees half a file)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, suffix=".part")
-    with os.fdopen(handle, "wb") as stream:
-        stream.write(data)
-    os.replace(temporary, path)
