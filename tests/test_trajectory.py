@@ -16,7 +16,9 @@ from invrecon.models.trajectory import (
     friction_at,
     rest_state,
     rest_state_forward,
+    rest_states,
     rest_states_following,
+    rest_states_following_groups,
     separation_state,
     trajectory,
 )
@@ -162,6 +164,39 @@ def test_following_runs_take_the_first_runs_steps(accord):
     distance = np.hypot(*np.asarray(following.state.as_array())[:, :2].T)
     own = [float(np.hypot(*np.asarray(a.state.as_array())[:2])) for a in alone]
     assert own[2] < distance[2] and distance[1] < own[1]
+
+
+def test_the_batch_loops_equal_the_vmaps_of_the_single_runs(accord):
+    """rest_states is a vmap of rest_state_forward, rest_states_following_groups one of
+    rest_states_following over groups; the groups stop at different times (the first one held)."""
+    vehicle, wheels, scene, initial = accord
+    frictions = jnp.array([[0.90, 0.80, 1.00], [0.60, 0.50, 0.70]])
+
+    def batch(tree, shape):
+        return jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (*shape, *jnp.shape(a))), tree)
+
+    scenes = dataclasses.replace(batch(scene, (2, 3)), friction=frictions)
+    grouped = jax.jit(rest_states_following_groups)(
+        batch(vehicle, (2, 3)), batch(wheels, (2, 3)), scenes, batch(initial, (2, 3))
+    )
+    vmapped = jax.jit(jax.vmap(rest_states_following))(
+        batch(vehicle, (2, 3)), batch(wheels, (2, 3)), scenes, batch(initial, (2, 3))
+    )
+    flat = jax.tree_util.tree_map(lambda a: a.reshape(6, *a.shape[2:]), scenes)
+    each = jax.jit(rest_states)(batch(vehicle, (6,)), batch(wheels, (6,)), flat, batch(initial, (6,)))
+    alone = jax.jit(jax.vmap(rest_state_forward))(
+        batch(vehicle, (6,)), batch(wheels, (6,)), flat, batch(initial, (6,))
+    )
+    for ours, reference in ((grouped, vmapped), (each, alone)):
+        np.testing.assert_allclose(
+            np.asarray(ours.state.as_array()), np.asarray(reference.state.as_array()), rtol=1e-12, atol=1e-12
+        )
+        np.testing.assert_array_equal(np.asarray(ours.time), np.asarray(reference.time))
+        np.testing.assert_array_equal(np.asarray(ours.stopped), np.asarray(reference.stopped))
+    # The high-friction group stops first and is held while the other slides on.
+    times = np.asarray(grouped.time)
+    assert np.all(times[0] == times[0, 0]) and np.all(times[1] == times[1, 0]) and times[0, 0] < times[1, 0]
+    assert len(set(np.asarray(each.time).tolist())) == 6
 
 
 def test_friction_zone_blends_across_its_edge():

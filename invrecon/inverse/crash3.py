@@ -39,7 +39,7 @@ from invrecon.inverse.problem import Evidence, Known, Problem, Structure, impact
 from invrecon.models.geometry import rotate
 from invrecon.models.impact import MAX_CONDITION_NUMBER, approach_condition_number, crash_linear_momentum
 from invrecon.models.spin import spin2_separation
-from invrecon.models.trajectory import PlanarState, rest_state_forward, separation_state
+from invrecon.models.trajectory import PlanarState, rest_states, separation_state
 
 TRAJECTORY_ITERATIONS = 16
 """Broyden iterations at most of the trajectory option (one spin-out simulation per vehicle each)."""
@@ -111,46 +111,65 @@ def trajectory_option(
     """
     p, _ = impact_at(structure, known, theta)
     vehicles, wheels, scene = spin_out_inputs(known, p)
+    # Both vehicles, or against a fixed object the vehicle alone; the loops are written for the lanes.
+    first = 0 if structure.fixed_partner is None else 1 - structure.fixed_partner
+    moving = slice(first, 2 if structure.fixed_partner is None else first + 1)
+    vehicles, wheels, position, heading, rest, sd, inputs = jax.tree_util.tree_map(
+        lambda a: a[moving],
+        (vehicles, wheels, known.position, known.heading, evidence.rest, evidence.rest_sd, spin2),
+    )
+    scenes = jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (heading.shape[0], *jnp.shape(a))), scene)
 
-    def one(vehicle, wheel, position, heading, rest, sd, inputs):
-        def misfit(w):
-            initial = PlanarState(
-                x=position[0], y=position[1], heading=heading, velocity_x=w[0], velocity_y=w[1], yaw_rate=w[2]
-            )
-            out = rest_state_forward(vehicle, wheel, scene, initial, structure.settings).state
-            return (jnp.stack([out.x, out.y, out.heading]) - rest) / sd
+    def misfit(w):
+        initial = PlanarState(
+            x=position[:, 0],
+            y=position[:, 1],
+            heading=heading,
+            velocity_x=w[:, 0],
+            velocity_y=w[:, 1],
+            yaw_rate=w[:, 2],
+        )
+        out = rest_states(vehicles, wheels, scenes, initial, structure.settings).state
+        return (jnp.stack([out.x, out.y, out.heading], axis=-1) - rest) / sd
 
-        def spin(target):
-            return spin2_velocity(target, position, heading, inputs)
+    start = jax.vmap(spin2_velocity)(rest, position, heading, inputs)
+    inverse = (
+        FIRST_STEP * jax.vmap(jax.jacfwd(spin2_velocity))(rest, position, heading, inputs) * sd[:, None, :]
+    )
 
-        start = spin(rest)
-        inverse = FIRST_STEP * jax.jacfwd(spin)(rest) * sd[None, :]
+    def unfinished(k, g):
+        return (k < TRAJECTORY_ITERATIONS) & (jnp.max(jnp.abs(g), axis=-1) > TRAJECTORY_TOLERANCE)
 
-        def searching(carry):
-            k, _, g, _ = carry
-            return (k < TRAJECTORY_ITERATIONS) & (jnp.max(jnp.abs(g)) > TRAJECTORY_TOLERANCE)
+    def broyden(carry):
+        # Each lane steps until it has converged or run out of iterations; the others are held.
+        k, w, g, h = carry
+        active = unfinished(k, g)
+        w_next = w - jnp.einsum("lij,lj->li", h, g)
+        g_next = misfit(w_next)
+        dw, dg = w_next - w, g_next - g
+        step = dw - jnp.einsum("lij,lj->li", h, dg)
+        h_next = (
+            h
+            + step[:, :, None] * dg[:, None, :] / jnp.maximum(jnp.sum(dg * dg, axis=-1), 1e-30)[:, None, None]
+        )
 
-        def broyden(carry):
-            k, w, g, h = carry
-            w_next = w - h @ g
-            g_next = misfit(w_next)
-            dw, dg = w_next - w, g_next - g
-            h = h + jnp.outer(dw - h @ dg, dg) / jnp.maximum(dg @ dg, 1e-30)
-            return k + 1, w_next, g_next, h
+        def held(new, old):
+            return jnp.where(active.reshape(-1, *(1,) * (new.ndim - 1)), new, old)
 
-        k, w, g, _ = jax.lax.while_loop(searching, broyden, (0, start, misfit(start), inverse))
-        converged = jnp.all(jnp.isfinite(g)) & (jnp.max(jnp.abs(g)) <= TRAJECTORY_TOLERANCE)
-        return TrajectoryOption(start, w, g, k, converged)
+        return k + active, held(w_next, w), held(g_next, g), held(h_next, h)
 
-    lanes = (vehicles, wheels, known.position, known.heading, evidence.rest, evidence.rest_sd, spin2)
+    lanes = jnp.zeros(heading.shape[0], dtype=int)
+    k, w, g, _ = jax.lax.while_loop(
+        lambda c: jnp.any(unfinished(c[0], c[2])), broyden, (lanes, start, misfit(start), inverse)
+    )
+    converged = jnp.all(jnp.isfinite(g), axis=-1) & (jnp.max(jnp.abs(g), axis=-1) <= TRAJECTORY_TOLERANCE)
+    option = TrajectoryOption(start, w, g, k, converged)
     if structure.fixed_partner is None:
-        return jax.vmap(one)(*lanes)
-    # A fixed partner does not move: only the vehicle's option runs; the object's lane is at rest.
-    moving = 1 - structure.fixed_partner
-    option = one(*(jax.tree_util.tree_map(lambda a: a[moving], lane) for lane in lanes))
-    still = jax.tree_util.tree_map(jnp.zeros_like, option)._replace(converged=jnp.asarray(True))
-    pair = (option, still) if moving == 0 else (still, option)
-    return jax.tree_util.tree_map(lambda a, b: jnp.stack([a, b]), *pair)
+        return option
+    # A fixed partner does not move: its lane is at rest.
+    still = jax.tree_util.tree_map(jnp.zeros_like, option)._replace(converged=jnp.ones(1, bool))
+    pair = (option, still) if first == 0 else (still, option)
+    return jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a, b]), *pair)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -36,7 +36,12 @@ from invrecon.data.priors import (
 )
 from invrecon.models.geometry import rotate, unrotate
 from invrecon.models.impact import ImpactVehicle, PlanarImpact, planar_impact
-from invrecon.models.trajectory import PlanarState, Scene, Settings, rest_states_following
+from invrecon.models.trajectory import (
+    PlanarState,
+    Scene,
+    Settings,
+    rest_states_following_groups,
+)
 from invrecon.units import STANDARD_GRAVITY, to_si
 from invrecon.vehicle import Vehicle, WheelConditions, pytree
 from invrecon.workflows.damage import CrushResult, analyse_vehicle, impact_centres, with_damage_delta_v
@@ -319,7 +324,16 @@ def predict_following(structure: Structure, known: Known, thetas: Array) -> Pred
     its spin-out at the first row (:func:`invrecon.models.trajectory.rest_states_following`); every
     field has a leading axis of m. With one row this is :func:`predict`.
     """
+    return _predict_rows(structure, known, thetas, follow=True)
 
+
+def predict_each(structure: Structure, known: Known, thetas: Array) -> Prediction:
+    """:func:`predict` at each row of ``thetas`` (m, n) on its own: ``jax.vmap`` of :func:`predict`,
+    with the spin-outs' loop written for the batch (traced once, not again under ``vmap``)."""
+    return _predict_rows(structure, known, thetas, follow=False)
+
+
+def _predict_rows(structure: Structure, known: Known, thetas: Array, follow: bool) -> Prediction:
     def to_separation(theta):
         p, impact = impact_at(structure, known, theta)
         # A structure without trajectories may lack the spin-out data.
@@ -331,25 +345,36 @@ def predict_following(structure: Structure, known: Known, thetas: Array) -> Pred
     stopped = jnp.ones((thetas.shape[0], 2), dtype=bool)
     if structure.trajectories:
         vehicles, wheels, scenes = inputs
-
-        def runs(vehicle, wheel, initial):
-            return rest_states_following(vehicle, wheel, scenes, initial, structure.settings)
-
-        def slot(tree, i):
-            return jax.tree_util.tree_map(lambda a: a[:, i], tree)
-
-        if structure.fixed_partner is None:
-            # Both vehicles in one loop (vmapped over the slot axis 1), which runs until both stop.
-            ran = jax.vmap(runs, in_axes=1, out_axes=1)(vehicles, wheels, separation)
-            rest = jnp.stack([ran.state.x, ran.state.y, ran.state.heading], axis=-1)
-            stopped = ran.stopped
-        else:
-            # One vehicle against a fixed object: only the vehicle runs to rest; the object stays.
-            moving = 1 - structure.fixed_partner
-            ran = runs(slot(vehicles, moving), slot(wheels, moving), slot(separation, moving))
-            rest = rest.at[:, moving].set(jnp.stack([ran.state.x, ran.state.y, ran.state.heading], axis=-1))
-            stopped = stopped.at[:, moving].set(ran.stopped)
+        # Both vehicles in one loop, or against a fixed object the vehicle alone (the object stays).
+        first = 0 if structure.fixed_partner is None else 1 - structure.fixed_partner
+        moving = slice(first, 2 if structure.fixed_partner is None else first + 1)
+        vehicles, wheels, separation_moving = jax.tree_util.tree_map(
+            lambda a: a[:, moving], (vehicles, wheels, separation)
+        )
+        lanes = separation_moving.x.shape[1]
+        scenes = jax.tree_util.tree_map(
+            lambda a: jnp.broadcast_to(a[:, None], (a.shape[0], lanes, *a.shape[1:])), scenes
+        )
+        ran = _runs_to_rest(vehicles, wheels, scenes, separation_moving, structure.settings, follow)
+        rest = rest.at[:, moving].set(jnp.stack([ran.state.x, ran.state.y, ran.state.heading], axis=-1))
+        stopped = stopped.at[:, moving].set(ran.stopped)
     return Prediction(impact, separation, rest, stopped, p["stiffness"], p["speed"], p["restitution"])
+
+
+def _runs_to_rest(vehicles, wheels, scenes, initials, settings, follow: bool):
+    """The rest of each run, leaves with leading axes (rows, vehicles): with ``follow``, each vehicle's
+    runs take the steps of its run at the first row (a group of runs per vehicle); else each run is
+    a group of its own."""
+    rows, lanes = initials.x.shape
+
+    def grouped(a):
+        return jnp.swapaxes(a, 0, 1) if follow else a.reshape(rows * lanes, 1, *a.shape[2:])
+
+    def ungrouped(a):
+        return jnp.swapaxes(a, 0, 1) if follow else a.reshape(rows, lanes, *a.shape[2:])
+
+    inputs = jax.tree_util.tree_map(grouped, (vehicles, wheels, scenes, initials))
+    return jax.tree_util.tree_map(ungrouped, rest_states_following_groups(*inputs, settings))
 
 
 def _angle_difference(predicted: Array, measured: Array) -> Array:
@@ -451,7 +476,16 @@ def residuals(structure: Structure, known: Known, evidence: Evidence, theta: Arr
 def residuals_following(structure: Structure, known: Known, evidence: Evidence, thetas: Array) -> Array:
     """:func:`residuals` at each row of ``thetas`` (m, n), the spin-outs taking the steps of those at
     the first row (:func:`predict_following`); shape (m, number of residuals)."""
-    prediction = predict_following(structure, known, thetas)
+    return _residual_rows(structure, evidence, thetas, predict_following(structure, known, thetas))
+
+
+def residuals_each(structure: Structure, known: Known, evidence: Evidence, thetas: Array) -> Array:
+    """:func:`residuals` at each row of ``thetas`` (m, n) on its own (:func:`predict_each`); shape
+    (m, number of residuals)."""
+    return _residual_rows(structure, evidence, thetas, predict_each(structure, known, thetas))
+
+
+def _residual_rows(structure: Structure, evidence: Evidence, thetas: Array, prediction: Prediction) -> Array:
     return jax.vmap(lambda theta, one: residuals_from_prediction(structure, evidence, theta, one))(
         thetas, prediction
     )

@@ -37,7 +37,15 @@ from jax import Array
 
 from invrecon.autodiff import forward_jacobian
 from invrecon.inverse.export_cache import exported_call
-from invrecon.inverse.problem import Evidence, Known, Problem, Structure, residuals, residuals_following
+from invrecon.inverse.problem import (
+    Evidence,
+    Known,
+    Problem,
+    Structure,
+    residuals,
+    residuals_each,
+    residuals_following,
+)
 
 ADAM_STEPS = 1
 """Adam steps before Levenberg-Marquardt (each costs one residual-and-Jacobian evaluation; more
@@ -447,7 +455,7 @@ def solve_starts(problem: Problem, starts: Array, max_iterations: Sequence[int])
 @partial(jax.jit, static_argnames=("structure",))
 def objective_batch(structure: Structure, known: Known, evidence: Evidence, thetas: Array) -> Array:
     """0.5 |r|^2 at each row of ``thetas`` (residuals only; inf where they are not finite)."""
-    return jax.vmap(lambda theta: _finite_cost(residuals(structure, known, evidence, theta)))(thetas)
+    return jax.vmap(_finite_cost)(residuals_each(structure, known, evidence, thetas))
 
 
 def broadcast_evidence(evidence: Evidence, count: int) -> Evidence:

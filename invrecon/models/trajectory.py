@@ -10,7 +10,8 @@ The loops share one step: :func:`rest_state` runs a scan over chunks of steps wh
 are skipped once the vehicle has stopped, so that it is reverse-mode differentiable (``jax.grad``);
 :func:`rest_state_forward` runs a ``while_loop`` (forward-mode only) for batches under ``vmap``;
 :func:`rest_states_following` runs a batch whose runs all take the first one's steps (for
-differences without the kinks of separate stops).
+differences without the kinks of separate stops); :func:`rest_states_following_groups` runs several
+such groups in one loop, and :func:`rest_states` a batch of independent runs (each a group of one).
 """
 
 from __future__ import annotations
@@ -316,9 +317,21 @@ def _rk4_step(state, transfer, dt, model, passes):
     return state + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4), a4
 
 
+def _transfer_pass(state, transfer, model):
+    """One fixed-point pass of the quasi-static load transfer: the acceleration under ``transfer``."""
+    return _derivative(state, transfer, model, 0)[1]
+
+
 def _initial_transfer(state, model):
-    """The quasi-static acceleration at the start, by fixed-point passes from static loads."""
-    return _derivative(state, jnp.zeros(2), model, INITIAL_TRANSFER_PASSES)[1]
+    """The quasi-static acceleration at the start, by fixed-point passes from static loads.
+
+    The passes are a loop, not unrolled: traced and compiled once, they cost a spin-out's programs
+    one force evaluation instead of ``INITIAL_TRANSFER_PASSES + 1``."""
+
+    def one_pass(_, transfer):
+        return _transfer_pass(state, transfer, model)
+
+    return jax.lax.fori_loop(0, INITIAL_TRANSFER_PASSES + 1, one_pass, jnp.zeros(2))
 
 
 def _at_rest(state, settings: Settings):
@@ -359,10 +372,13 @@ class _Carry(NamedTuple):
     stopped: Array
 
 
+def _carry_at(state: Array, transfer: Array, settings: Settings) -> _Carry:
+    return _Carry(state, transfer, jnp.asarray(0), _at_rest(state, settings))
+
+
 def _start(initial: PlanarState, model: _Model, settings: Settings) -> _Carry:
     state = initial.as_array()
-    transfer = _initial_transfer(state, model)
-    return _Carry(state, transfer, jnp.asarray(0), _at_rest(state, settings))
+    return _carry_at(state, _initial_transfer(state, model), settings)
 
 
 def _advance(carry: _Carry, model: _Model, settings: Settings) -> _Carry:
@@ -452,6 +468,20 @@ def rest_state_forward(
     return _finish(carry, model, settings)
 
 
+def rest_states(
+    vehicles: Vehicle,
+    wheels: WheelConditions,
+    scenes: Scene,
+    initials: PlanarState,
+    settings: Settings = Settings(),
+) -> Rest:
+    """Each run to rest on its own (leading axis: the runs): ``jax.vmap`` of :func:`rest_state_forward`,
+    with the loop written for the batch (:func:`rest_states_following_groups`, a group per run), so
+    that JAX traces its body once."""
+    grouped = jax.tree_util.tree_map(lambda a: a[:, None], (vehicles, wheels, scenes, initials))
+    return jax.tree_util.tree_map(lambda a: a[:, 0], rest_states_following_groups(*grouped, settings))
+
+
 def rest_states_following(
     vehicles: Vehicle,
     wheels: WheelConditions,
@@ -478,18 +508,60 @@ def rest_states_following(
     :class:`Rest` of each run (leading axis of runs); every run's ``time`` and ``stopped`` are the
     first run's.
     """
-    models = jax.vmap(_prepare)(vehicles, wheels, scenes)
-    advance = jax.vmap(_advance, in_axes=(0, 0, None))
+    grouped = jax.tree_util.tree_map(lambda a: a[None], (vehicles, wheels, scenes, initials))
+    return jax.tree_util.tree_map(lambda a: a[0], rest_states_following_groups(*grouped, settings))
+
+
+def rest_states_following_groups(
+    vehicles: Vehicle,
+    wheels: WheelConditions,
+    scenes: Scene,
+    initials: PlanarState,
+    settings: Settings = Settings(),
+) -> Rest:
+    """:func:`rest_states_following` for several groups of runs at once, in one loop: each group's
+    runs take the steps of that group's first run, and the loop ends when every group has stopped.
+
+    The same as ``jax.vmap`` of :func:`rest_states_following` over the groups, but the loop is
+    written for the whole batch, so that JAX traces its body once (a ``vmap`` of a ``while_loop``
+    traces it again to find which of its values are batched, and once more to batch them).
+
+    Parameters
+    ----------
+    vehicles, wheels, scenes, initials : each leaf with leading axes (groups, runs).
+    settings : as for :func:`rest_states_following`.
+
+    Returns
+    -------
+    :class:`Rest` with leading axes (groups, runs).
+    """
+
+    models = _per_run(_prepare, 0)(vehicles, wheels, scenes)
+    states = _per_run(PlanarState.as_array, 0)(initials)
+    passes = _per_run(_transfer_pass, 0)
+    # The initial passes as one loop over the whole batch: a loop under vmap would be traced again.
+    transfer = jax.lax.fori_loop(
+        0,
+        INITIAL_TRANSFER_PASSES + 1,
+        lambda _, guess: passes(states, guess, models),
+        jnp.zeros((*states.shape[:-1], 2)),
+    )
+    advance = _per_run(_advance, (0, 0, None))
 
     def followed(carry: _Carry) -> _Carry:
-        return carry._replace(stopped=jnp.broadcast_to(carry.stopped[0], carry.stopped.shape))
+        return carry._replace(stopped=jnp.broadcast_to(carry.stopped[:, :1], carry.stopped.shape))
 
     def moving(carry):
-        return ~carry.stopped[0] & (carry.steps[0] < settings.max_steps)
+        return jnp.any(~carry.stopped[:, 0] & (carry.steps[:, 0] < settings.max_steps))
 
-    start = followed(jax.vmap(_start, in_axes=(0, 0, None))(initials, models, settings))
+    start = followed(_per_run(_carry_at, (0, 0, None))(states, transfer, settings))
     carry = jax.lax.while_loop(moving, lambda c: followed(advance(c, models, settings)), start)
-    return jax.vmap(_finish, in_axes=(0, 0, None))(carry, models, settings)
+    return _per_run(_finish, (0, 0, None))(carry, models, settings)
+
+
+def _per_run(fun, in_axes):
+    """``fun`` over the leading axes (groups, runs) of its arguments (``in_axes`` as for ``jax.vmap``)."""
+    return jax.vmap(jax.vmap(fun, in_axes=in_axes), in_axes=in_axes)
 
 
 class History(NamedTuple):

@@ -3,9 +3,9 @@
 Each trial of the design is the case with each factor's fields at the trial's level (see
 :mod:`invrecon.uncertainty.factors`), validated by the case schema and turned into model pytrees by
 :mod:`invrecon.workflows.inputs`; the trials are stacked and simulated by
-:func:`invrecon.models.trajectory.rest_state_forward` under ``jax.vmap``, compiled once. The responses
-are the rest position of the CG (x, y [m]) and the total rotation, rest heading minus separation
-heading [deg] (SAE 2020-01-0639, Table 3).
+:func:`invrecon.models.trajectory.rest_states` (``rest_state_forward`` for a batch), compiled once.
+The responses are the rest position of the CG (x, y [m]) and the total rotation, rest heading minus
+separation heading [deg] (SAE 2020-01-0639, Table 3).
 
 Beside the effects, the gradient sensitivities: the inputs as a straight line in the coded factors
 through the case, P(x) = P(case) + sum_i (x_i - x_i0) (P(high_i) - P(low_i)) / 2, where P(high_i) is
@@ -27,7 +27,7 @@ import numpy as np
 from invrecon.autodiff import forward_jacobian
 from invrecon.case import Case
 from invrecon.config import enable_float64
-from invrecon.models.trajectory import Settings, rest_state_forward
+from invrecon.models.trajectory import Settings, rest_state_forward, rest_states
 from invrecon.uncertainty.doe import (
     ALPHA,
     AliasStructure,
@@ -49,34 +49,33 @@ RESPONSES = ("rest_x_m", "rest_y_m", "rotation_deg")
 """The responses of a spin-out study, with their units."""
 
 
-def _responses(vehicle, wheels, scene, initial, settings: Settings):
-    rest = rest_state_forward(vehicle, wheels, scene, initial, settings)
+def _responses(rest, initial):
+    """The responses of spin-outs from ``initial`` to ``rest`` (rest x [m], rest y [m], rotation
+    [deg] on the last axis) and whether each stopped."""
     rotation = jnp.degrees(rest.state.heading - initial.heading)
-    return jnp.stack([rest.state.x, rest.state.y, rotation]), rest.stopped
+    return jnp.stack([rest.state.x, rest.state.y, rotation], axis=-1), rest.stopped
 
 
 @functools.partial(jax.jit, static_argnames="settings")
 def batched_responses(vehicle, wheels, scene, initial, settings: Settings):
     """The responses of a batch of spin-outs (leading axis of every leaf): rest x [m], rest y [m],
     rotation [deg], shape (trials, 3), and whether each stopped, shape (trials,)."""
-    return jax.vmap(lambda v, w, s, i: _responses(v, w, s, i, settings))(vehicle, wheels, scene, initial)
+    return _responses(rest_states(vehicle, wheels, scene, initial, settings), initial)
 
 
 @functools.partial(jax.jit, static_argnames="settings")
 def coded_responses(coded, nominal, base, slopes, settings: Settings):
     """The responses (and whether each stopped) of a batch of coded levels, shape (n, factors), with
     the inputs :func:`inputs_at` each."""
-
-    def one(x):
-        return _responses(*inputs_at(x, nominal, base, slopes), settings)
-
-    return jax.vmap(one)(coded)
+    vehicle, wheels, scene, initial = jax.vmap(lambda x: inputs_at(x, nominal, base, slopes))(coded)
+    return _responses(rest_states(vehicle, wheels, scene, initial, settings), initial)
 
 
 @functools.partial(jax.jit, static_argnames="settings")
 def _coded_jacobian(coded, base, slopes, settings: Settings):
     def responses(x):
-        return _responses(*inputs_at(x, coded, base, slopes), settings)[0]
+        vehicle, wheels, scene, initial = inputs_at(x, coded, base, slopes)
+        return _responses(rest_state_forward(vehicle, wheels, scene, initial, settings), initial)[0]
 
     values, jacobian = forward_jacobian(responses, coded)
     return jacobian, values
