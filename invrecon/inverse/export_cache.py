@@ -114,7 +114,7 @@ def _flattened(fun, static: tuple, args: tuple):
     """The artefact's key, the argument leaves (committed arrays, never weakly typed, so that the
     compiled function accepts them) and their tree."""
     leaves, treedef = jax.tree_util.tree_flatten(args)
-    leaves = [jax.device_put(np.asarray(leaf)) for leaf in leaves]
+    leaves = jax.device_put([np.asarray(leaf) for leaf in leaves])
     avals = tuple((leaf.shape, str(leaf.dtype)) for leaf in leaves)
     return _key(fun, static, treedef, avals), leaves, treedef
 

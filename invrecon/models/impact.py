@@ -29,6 +29,7 @@ from collections.abc import Sequence
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax import Array
 
 from invrecon.models.geometry import TINY, cross, rotate, safe_divide, safe_norm, unrotate
@@ -595,14 +596,12 @@ def validate_planar_impact(
         inertia = float(vehicle.yaw_inertia)
         if not inertia > 0.0:
             raise ValueError(f"{field}.yaw_inertia = {inertia:g} kg*m^2: a yaw inertia must be positive")
-        values = [*jnp.ravel(jnp.asarray(vehicle.impact_centre)), vehicle.heading]
-        values += [*jnp.ravel(jnp.asarray(vehicle.velocity)), vehicle.yaw_rate]
+        values = [*np.ravel(vehicle.impact_centre), vehicle.heading]
+        values += [*np.ravel(vehicle.velocity), vehicle.yaw_rate]
         if not all(math.isfinite(float(x)) for x in values):
             raise ValueError(f"{field}: impact centre, heading, velocity and yaw rate must be finite")
         if math.isinf(mass) or math.isinf(inertia):
-            moving = any(
-                float(x) != 0.0 for x in [*jnp.ravel(jnp.asarray(vehicle.velocity)), vehicle.yaw_rate]
-            )
+            moving = any(float(x) != 0.0 for x in [*np.ravel(vehicle.velocity), vehicle.yaw_rate])
             if not (math.isinf(mass) and math.isinf(inertia)) or moving:
                 raise ValueError(
                     f"{field}: a fixed body (infinite mass) has infinite yaw inertia and stands still "

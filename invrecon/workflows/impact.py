@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import jax.numpy as jnp
+import numpy as np
 
 from invrecon.case import Case
 from invrecon.config import enable_float64
@@ -31,7 +31,7 @@ def planar_impact_inputs(case: Case) -> tuple[ImpactVehicle, ImpactVehicle, dict
     outlines = []
     for entry in section.vehicles:
         if case.fixed_object(entry.id) is not None:
-            vehicles.append(fixed_body(jnp.array(entry.impact_centre), entry.heading))
+            vehicles.append(fixed_body(np.array(entry.impact_centre), entry.heading))
             outlines.append(None)
             continue
         spec = case.vehicle(entry.id)
@@ -39,9 +39,9 @@ def planar_impact_inputs(case: Case) -> tuple[ImpactVehicle, ImpactVehicle, dict
             ImpactVehicle(
                 mass=spec.mass_kg,
                 yaw_inertia=spec.yaw_inertia,
-                impact_centre=jnp.array(entry.impact_centre),
+                impact_centre=np.array(entry.impact_centre),
                 heading=entry.heading,
-                velocity=jnp.array(entry.global_velocity()),
+                velocity=np.array(entry.global_velocity()),
                 yaw_rate=entry.yaw_rate,
             )
         )
