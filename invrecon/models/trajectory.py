@@ -478,8 +478,7 @@ def rest_states(
     """Each run to rest on its own (leading axis: the runs): ``jax.vmap`` of :func:`rest_state_forward`,
     with the loop written for the batch (:func:`rest_states_following_groups`, a group per run), so
     that JAX traces its body once."""
-    grouped = jax.tree_util.tree_map(lambda a: a[:, None], (vehicles, wheels, scenes, initials))
-    return jax.tree_util.tree_map(lambda a: a[:, 0], rest_states_following_groups(*grouped, settings))
+    return _grouped_along(1, (vehicles, wheels, scenes, initials), settings)
 
 
 def rest_states_following(
@@ -508,8 +507,7 @@ def rest_states_following(
     :class:`Rest` of each run (leading axis of runs); every run's ``time`` and ``stopped`` are the
     first run's.
     """
-    grouped = jax.tree_util.tree_map(lambda a: a[None], (vehicles, wheels, scenes, initials))
-    return jax.tree_util.tree_map(lambda a: a[0], rest_states_following_groups(*grouped, settings))
+    return _grouped_along(0, (vehicles, wheels, scenes, initials), settings)
 
 
 def rest_states_following_groups(
@@ -557,6 +555,15 @@ def rest_states_following_groups(
     start = followed(_per_run(_carry_at, (0, 0, None))(states, transfer, settings))
     carry = jax.lax.while_loop(moving, lambda c: followed(advance(c, models, settings)), start)
     return _per_run(_finish, (0, 0, None))(carry, models, settings)
+
+
+def _grouped_along(axis: int, inputs: tuple, settings: Settings) -> Rest:
+    """:func:`rest_states_following_groups` with an axis of size one inserted at ``axis`` of every input
+    leaf (0: one group of runs; 1: a group per run) and taken out of the result again."""
+    grouped = jax.tree_util.tree_map(lambda a: jnp.expand_dims(a, axis), inputs)
+    return jax.tree_util.tree_map(
+        lambda a: jnp.squeeze(a, axis), rest_states_following_groups(*grouped, settings)
+    )
 
 
 def _per_run(fun, in_axes):
