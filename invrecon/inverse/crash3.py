@@ -112,10 +112,8 @@ def trajectory_option(
     p, _ = impact_at(structure, known, theta)
     vehicles, wheels, scene = spin_out_inputs(known, p)
     # Both vehicles, or against a fixed object the vehicle alone; the loops are written for the lanes.
-    first = 0 if structure.fixed_partner is None else 1 - structure.fixed_partner
-    moving = slice(first, 2 if structure.fixed_partner is None else first + 1)
     vehicles, wheels, position, heading, rest, sd, inputs = jax.tree_util.tree_map(
-        lambda a: a[moving],
+        lambda a: a[structure.moving_slots],
         (vehicles, wheels, known.position, known.heading, evidence.rest, evidence.rest_sd, spin2),
     )
     scenes = jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (heading.shape[0], *jnp.shape(a))), scene)
@@ -158,9 +156,9 @@ def trajectory_option(
 
         return k + active, held(w_next, w), held(g_next, g), held(h_next, h)
 
-    lanes = jnp.zeros(heading.shape[0], dtype=int)
+    none_yet = jnp.zeros(heading.shape[0], dtype=int)
     k, w, g, _ = jax.lax.while_loop(
-        lambda c: jnp.any(unfinished(c[0], c[2])), broyden, (lanes, start, misfit(start), inverse)
+        lambda c: jnp.any(unfinished(c[0], c[2])), broyden, (none_yet, start, misfit(start), inverse)
     )
     converged = jnp.all(jnp.isfinite(g), axis=-1) & (jnp.max(jnp.abs(g), axis=-1) <= TRAJECTORY_TOLERANCE)
     option = TrajectoryOption(start, w, g, k, converged)
@@ -168,7 +166,7 @@ def trajectory_option(
         return option
     # A fixed partner does not move: its lane is at rest.
     still = jax.tree_util.tree_map(jnp.zeros_like, option)._replace(converged=jnp.ones(1, bool))
-    pair = (option, still) if first == 0 else (still, option)
+    pair = (option, still) if structure.fixed_partner == 1 else (still, option)
     return jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a, b]), *pair)
 
 

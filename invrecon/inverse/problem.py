@@ -120,6 +120,14 @@ class Structure:
     trajectories: bool = True
     fixed_partner: int | None = None
 
+    @property
+    def moving_slots(self) -> slice:
+        """The slots that move after the impact: both, or against a fixed partner the vehicle alone."""
+        if self.fixed_partner is None:
+            return slice(0, 2)
+        vehicle = 1 - self.fixed_partner
+        return slice(vehicle, vehicle + 1)
+
 
 @pytree
 class Known:
@@ -346,8 +354,7 @@ def _predict_rows(structure: Structure, known: Known, thetas: Array, follow: boo
     if structure.trajectories:
         vehicles, wheels, scenes = inputs
         # Both vehicles in one loop, or against a fixed object the vehicle alone (the object stays).
-        first = 0 if structure.fixed_partner is None else 1 - structure.fixed_partner
-        moving = slice(first, 2 if structure.fixed_partner is None else first + 1)
+        moving = structure.moving_slots
         vehicles, wheels, separation_moving = jax.tree_util.tree_map(
             lambda a: a[:, moving], (vehicles, wheels, separation)
         )

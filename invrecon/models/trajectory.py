@@ -533,7 +533,6 @@ def rest_states_following_groups(
     -------
     :class:`Rest` with leading axes (groups, runs).
     """
-
     models = _per_run(_prepare, 0)(vehicles, wheels, scenes)
     states = _per_run(PlanarState.as_array, 0)(initials)
     passes = _per_run(_transfer_pass, 0)
