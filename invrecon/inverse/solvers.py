@@ -27,12 +27,11 @@ import os
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from functools import partial
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optax
 from jax import Array
 
 from invrecon.autodiff import forward_jacobian
@@ -46,6 +45,9 @@ from invrecon.inverse.problem import (
     residuals_each,
     residuals_following,
 )
+
+if TYPE_CHECKING:
+    import optax
 
 ADAM_STEPS = 1
 """Adam steps before Levenberg-Marquardt (each costs one residual-and-Jacobian evaluation; more
@@ -249,6 +251,10 @@ def least_squares(
     objective). It stops without converging at ``max_iterations``, or where the damping passes
     :data:`MAX_DAMPING` away from a stationary point. ``stop`` says which (:data:`STOP_REASONS`).
     """
+    # Imported where the search is traced: a warm process reads the compiled search back and never
+    # needs optax (its import takes 0.1 to 0.16 s).
+    import optax
+
     lo, hi = lower / scale, upper / scale
     optimiser = optax.adam(ADAM_LEARNING_RATE)
 
