@@ -27,6 +27,7 @@ from invrecon.vehicle import Aerodynamics, WheelConditions
 
 rest_jit = jax.jit(rest_state, static_argnames="settings")
 fast_jit = jax.jit(rest_state_forward, static_argnames="settings")
+following_jit = jax.jit(rest_states_following, static_argnames="settings")
 
 
 def test_fiala_is_linear_small_and_saturates_smoothly():
@@ -151,7 +152,7 @@ def test_following_runs_take_the_first_runs_steps(accord):
         return jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (3, *jnp.shape(a))), tree)
 
     scenes = dataclasses.replace(batch(scene), friction=frictions)
-    following = jax.jit(rest_states_following)(batch(vehicle), batch(wheels), scenes, batch(initial))
+    following = following_jit(batch(vehicle), batch(wheels), scenes, batch(initial))
     alone = [fast_jit(vehicle, wheels, dataclasses.replace(scene, friction=mu), initial) for mu in frictions]
     # The first run is the run alone; the others stop when it stops, at its time.
     np.testing.assert_allclose(
@@ -166,9 +167,10 @@ def test_following_runs_take_the_first_runs_steps(accord):
     assert own[2] < distance[2] and distance[1] < own[1]
 
 
-def test_the_batch_loops_equal_the_vmaps_of_the_single_runs(accord):
-    """rest_states is a vmap of rest_state_forward, rest_states_following_groups one of
-    rest_states_following over groups; the groups stop at different times (the first one held)."""
+def test_the_batch_loops_equal_the_single_runs(accord):
+    """rest_states_following_groups gives each group what rest_states_following gives it alone, and
+    rest_states each run what rest_state_forward gives it; the groups stop at different times (the
+    first one held meanwhile)."""
     vehicle, wheels, scene, initial = accord
     frictions = jnp.array([[0.90, 0.80, 1.00], [0.60, 0.50, 0.70]])
 
@@ -179,15 +181,30 @@ def test_the_batch_loops_equal_the_vmaps_of_the_single_runs(accord):
     grouped = jax.jit(rest_states_following_groups)(
         batch(vehicle, (2, 3)), batch(wheels, (2, 3)), scenes, batch(initial, (2, 3))
     )
-    vmapped = jax.jit(jax.vmap(rest_states_following))(
-        batch(vehicle, (2, 3)), batch(wheels, (2, 3)), scenes, batch(initial, (2, 3))
-    )
     flat = jax.tree_util.tree_map(lambda a: a.reshape(6, *a.shape[2:]), scenes)
     each = jax.jit(rest_states)(batch(vehicle, (6,)), batch(wheels, (6,)), flat, batch(initial, (6,)))
-    alone = jax.jit(jax.vmap(rest_state_forward))(
-        batch(vehicle, (6,)), batch(wheels, (6,)), flat, batch(initial, (6,))
+
+    def stacked(rests):
+        return jax.tree_util.tree_map(lambda *leaves: np.stack(leaves), *rests)
+
+    groups = stacked(
+        [
+            following_jit(
+                batch(vehicle, (3,)),
+                batch(wheels, (3,)),
+                dataclasses.replace(batch(scene, (3,)), friction=mu),
+                batch(initial, (3,)),
+            )
+            for mu in frictions
+        ]
     )
-    for ours, reference in ((grouped, vmapped), (each, alone)):
+    alone = stacked(
+        [
+            fast_jit(vehicle, wheels, dataclasses.replace(scene, friction=mu), initial)
+            for mu in frictions.ravel()
+        ]
+    )
+    for ours, reference in ((grouped, groups), (each, alone)):
         np.testing.assert_allclose(
             np.asarray(ours.state.as_array()), np.asarray(reference.state.as_array()), rtol=1e-12, atol=1e-12
         )
