@@ -38,7 +38,9 @@ from invrecon.models.trajectory import (
     Settings,
     rest_state,
     rest_state_forward,
+    rest_states,
     rest_states_following,
+    rest_states_following_groups,
     separation_state,
 )
 
@@ -64,7 +66,9 @@ __all__ = [
     "planar_impact",
     "rest_state",
     "rest_state_forward",
+    "rest_states",
     "rest_states_following",
+    "rest_states_following_groups",
     "separation_state",
     "spin2_separation",
     "uniform_crush_energy",
