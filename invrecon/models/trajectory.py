@@ -322,16 +322,17 @@ def _transfer_pass(state, transfer, model):
     return _derivative(state, transfer, model, 0)[1]
 
 
-def _initial_transfer(state, model):
+def _initial_transfer(state, model, transfer_pass=_transfer_pass):
     """The quasi-static acceleration at the start, by fixed-point passes from static loads.
 
     The passes are a loop, not unrolled: traced and compiled once, they cost a spin-out's programs
-    one force evaluation instead of ``INITIAL_TRANSFER_PASSES + 1``."""
+    one force evaluation instead of ``INITIAL_TRANSFER_PASSES + 1``. ``transfer_pass`` may be the
+    pass batched over leading axes of ``state`` and ``model`` (the loop then runs on the batch)."""
 
     def one_pass(_, transfer):
-        return _transfer_pass(state, transfer, model)
+        return transfer_pass(state, transfer, model)
 
-    return jax.lax.fori_loop(0, INITIAL_TRANSFER_PASSES + 1, one_pass, jnp.zeros(2))
+    return jax.lax.fori_loop(0, INITIAL_TRANSFER_PASSES + 1, one_pass, jnp.zeros((*state.shape[:-1], 2)))
 
 
 def _at_rest(state, settings: Settings):
@@ -535,14 +536,8 @@ def rest_states_following_groups(
     """
     models = _per_run(_prepare, 0)(vehicles, wheels, scenes)
     states = _per_run(PlanarState.as_array, 0)(initials)
-    passes = _per_run(_transfer_pass, 0)
     # The initial passes as one loop over the whole batch: a loop under vmap would be traced again.
-    transfer = jax.lax.fori_loop(
-        0,
-        INITIAL_TRANSFER_PASSES + 1,
-        lambda _, guess: passes(states, guess, models),
-        jnp.zeros((*states.shape[:-1], 2)),
-    )
+    transfer = _initial_transfer(states, models, _per_run(_transfer_pass, 0))
     advance = _per_run(_advance, (0, 0, None))
 
     def followed(carry: _Carry) -> _Carry:
