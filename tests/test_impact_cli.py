@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import subprocess
+import sys
 import tomllib
 from pathlib import Path
 
@@ -152,3 +155,38 @@ def test_restitution_error_from_the_loader():
     with pytest.raises(CaseError, match=r"impact\.restitution = -0\.5: is outside \[0, 1\]"):
         parse_case(data)
     assert math.isclose(parse_case(case_data()).impact.restitution, 0.1)
+
+
+def _entry_point(*args: str):
+    """``invrecon ARGS`` as the installed script runs it (:func:`invrecon.cli.main`), in a fresh
+    process whose exit handlers print "teardown" on stderr if the interpreter's exit runs them."""
+    script = "\n".join(
+        [
+            "import atexit, sys",
+            "from invrecon.cli import main",
+            "atexit.register(lambda: print('teardown', file=sys.stderr))",
+            f"sys.argv = ['invrecon', *{list(args)!r}]",
+            "main()",
+        ]
+    )
+    environment = os.environ | {"INVRECON_CACHE_DIR": "off"}
+    return subprocess.run([sys.executable, "-c", script], env=environment, capture_output=True, text=True)
+
+
+def test_the_script_ends_a_command_that_ran_jax_at_once_with_its_output_and_exit_code(tmp_path):
+    done = _entry_point("impact", str(CASE), "--json")
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert json.loads(done.stdout) == json.loads(run(str(CASE), "--json").stdout)
+    assert "teardown" not in done.stderr
+
+    separating = edited_case(tmp_path, 'crush_plane_angle = "0 deg"', 'crush_plane_angle = "180 deg"')
+    refused = _entry_point("impact", str(separating), "--json")
+    assert refused.returncode == 2
+    assert refused.stdout == ""
+    assert "impact: the impact centres are separating, not approaching" in " ".join(refused.stderr.split())
+    assert "teardown" not in refused.stderr
+
+    # --help imports no JAX: the process ends the usual way.
+    helped = _entry_point("impact", "--help")
+    assert helped.returncode == 0
+    assert "teardown" in helped.stderr

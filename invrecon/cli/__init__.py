@@ -9,8 +9,10 @@ script keeps JAX's compiled code between runs in ``$INVRECON_CACHE_DIR`` (defaul
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
+from typing import NoReturn
 
 import typer
 
@@ -60,12 +62,37 @@ app.command("severity")(severity)
 app.add_typer(roadside_app, name="roadside")
 
 
+QUICK_EXIT_COMMANDS = ("simulate", "spin2", "impact", "crush", "fit-crush", "solve", "severity", "roadside")
+"""The commands of one case that end the process as soon as their output is written, where they ran
+JAX: the interpreter's teardown of JAX's backend and of the compiled functions would take another
+0.1 to 0.4 s. They leave no thread or process running, and every cache file is written atomically
+before the command returns."""
+
+
 def main() -> None:
     """Entry point of the ``invrecon`` script: the compilation cache on, and multi-output fusion for
-    the commands that simulate spin-outs (see :mod:`invrecon.config`), then the command."""
+    the commands that simulate spin-outs (see :mod:`invrecon.config`), then the command; a command of
+    :data:`QUICK_EXIT_COMMANDS` that ran JAX then ends the process at once (:func:`_exit_now`)."""
     for name, value in compilation_cache_environment(compilation_cache_dir()).items():
         os.environ.setdefault(name, value)
     command = next((word for word in sys.argv[1:] if not word.startswith("-")), None)
     if command in MULTI_OUTPUT_FUSION_COMMANDS:
         os.environ.update(multi_output_fusion_environment())
-    app()
+    try:
+        app()
+    except SystemExit as done:
+        if command in QUICK_EXIT_COMMANDS and "jax" in sys.modules:
+            _exit_now(done.code)
+        raise
+
+
+def _exit_now(code: int | str | None) -> NoReturn:
+    """End the process with ``code`` as ``sys.exit`` would (a text is printed and gives 1), after
+    flushing the standard streams, without the interpreter's teardown (``os._exit``)."""
+    if isinstance(code, str):
+        print(code, file=sys.stderr)
+        code = 1
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(OSError, ValueError):  # a closed pipe: nothing more can reach it
+            stream.flush()
+    os._exit(code or 0)

@@ -549,20 +549,20 @@ class Problem:
         return tuple((i, vid) for i, vid in enumerate(self.vehicle_ids) if i != self.structure.fixed_partner)
 
     @property
-    def lower(self) -> Array:
-        return jnp.array([u.lower for u in self.unknowns])
+    def lower(self) -> np.ndarray:
+        return np.array([u.lower for u in self.unknowns], dtype=float)
 
     @property
-    def upper(self) -> Array:
-        return jnp.array([u.upper for u in self.unknowns])
+    def upper(self) -> np.ndarray:
+        return np.array([u.upper for u in self.unknowns], dtype=float)
 
     @property
-    def scale(self) -> Array:
-        return jnp.array([u.scale for u in self.unknowns])
+    def scale(self) -> np.ndarray:
+        return np.array([u.scale for u in self.unknowns], dtype=float)
 
     @property
-    def start(self) -> Array:
-        return jnp.array([u.start for u in self.unknowns])
+    def start(self) -> np.ndarray:
+        return np.array([u.start for u in self.unknowns], dtype=float)
 
     def residual_names(self) -> list[str]:
         """Names of the residual entries."""
@@ -696,10 +696,11 @@ def build_problem(case: Case, settings: Settings | None = None) -> Problem:
         evidence=evidence,
         crush_available=crush_available,
         notes=notes,
-        spin2=jnp.asarray(
+        spin2=np.asarray(
             [spin2_parameters(case, spec) for spec in _in_both_slots(specs)]
             if trajectories
-            else np.full((2, 4), np.nan)
+            else np.full((2, 4), np.nan),
+            dtype=float,
         ),
         damage_delta_v=_damage_delta_v(specs, damage, keywords["restitution"]) if crush_available else None,
     )
@@ -717,7 +718,7 @@ def _damage_delta_v(specs, damage: list[CrushResult], restitution: float) -> Arr
     vehicles, or against a fixed partner the vehicle's rigid-barrier delta-V and 0 in the object's."""
     moving = [spec for spec in specs if spec is not None]
     results = iter(with_damage_delta_v(moving, damage, restitution))
-    return jnp.asarray([0.0 if spec is None else next(results).delta_v for spec in specs])
+    return np.array([0.0 if spec is None else float(next(results).delta_v) for spec in specs])
 
 
 def _impacting_vehicles(case: Case) -> tuple[str, str]:
@@ -955,12 +956,12 @@ class _Default(NamedTuple):
 
 def _speed_default(case, kind, spec, vehicle, known) -> _Default:
     lower, upper = next(v.speed_bounds for v in case.solve.vehicles if v.id == spec.id)
-    start = float(known.speed[vehicle])
+    start = float(np.asarray(known.speed)[vehicle])
     return _Default("flat", start, 1.0, lower, upper, "flat between solve.vehicles[].speed_bounds")
 
 
 def _direction_default(case, kind, spec, vehicle, known) -> _Default:
-    d = float(known.direction[vehicle])
+    d = float(np.asarray(known.direction)[vehicle])
     return _Default(
         "normal", d, math.radians(5.0), d - math.radians(30), d + math.radians(30), "assumed: 5 deg"
     )
@@ -970,7 +971,8 @@ def _impact_parameter_default(case, kind, spec, vehicle, known) -> _Default:
     p = impact_parameter_prior(kind)
     lower = p.lower
     if kind == "wheel_drag":
-        lowest = -float(jnp.min(jnp.where(known.not_locked[vehicle] > 0, known.wheels.drag[vehicle], 1.0)))
+        not_locked, drag = np.asarray(known.not_locked)[vehicle], np.asarray(known.wheels.drag)[vehicle]
+        lowest = -float(np.min(np.where(not_locked > 0, drag, 1.0)))
         lower = max(p.lower, lowest)
     return _Default("normal", p.mean, p.sd, lower, p.upper, f"priors/impact.csv: {p.source}")
 
@@ -990,7 +992,7 @@ def _friction_default(case, kind, spec, vehicle, known) -> _Default:
 
 
 def _mass_default(case, kind, spec, vehicle, known) -> _Default:
-    m = float(known.mass[vehicle])
+    m = float(np.asarray(known.mass)[vehicle])
     return _Default(
         "normal", m, 0.05 * m, 0.6 * m, 1.6 * m, "case mass with sd 5 % (occupants, cargo; assumed)"
     )

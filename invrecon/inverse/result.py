@@ -306,18 +306,19 @@ def solve_problem(problem: Problem, method: str = "optax") -> Result:
     ``crash3``: the closed-form estimate alone (no intervals).
 
     Where the compilation cache is on (:mod:`invrecon.config`), the compiled search and interval
-    functions are read back in a background thread while the crash3 estimate runs
+    functions are read back in background threads while the crash3 estimate runs
     (:func:`invrecon.inverse.export_cache.prefetch`).
     """
     if method not in METHODS:
         raise ValueError(f"--method = {method!r}: use one of {', '.join(METHODS)}")
-    loading = _prefetch(problem, method) if method != "crash3" else None
+    loading = _prefetch(problem, method) if method != "crash3" else []
     try:
         return _solve(problem, method)
     finally:
         # A solve that ends early (an error) leaves no load running into the interpreter's exit.
-        if loading is not None:
-            loading.join()
+        for thread in loading:
+            if thread is not None:
+                thread.join()
 
 
 def _solve(problem: Problem, method: str) -> Result:
@@ -388,24 +389,27 @@ def _solve(problem: Problem, method: str) -> Result:
     return result
 
 
-def _prefetch(problem: Problem, method: str) -> threading.Thread | None:
-    """Load the compiled functions the search and the intervals will call (:func:`prefetch`), one
-    after the other in a background thread, while the crash3 estimate runs: the Levenberg-Marquardt
-    loop, then the quantities and the exact Jacobian at the optimum, then the objectives of the
-    turn-count seeds (which the screening, if it comes first, loads itself beside the others)."""
+def _prefetch(problem: Problem, method: str) -> list[threading.Thread | None]:
+    """Load the compiled functions the search and the intervals will call (:func:`prefetch`) in two
+    background threads while the crash3 estimate runs: in one, the Levenberg-Marquardt loop and then
+    the objectives of the turn-count seeds (which the screening, if it comes first, loads itself), in
+    the order the solve calls them; in the other, the quantities and the exact Jacobian at the
+    optimum, the largest, which is then ready when the search ends."""
     theta = np.asarray(problem.start, dtype=float)
     fixed = (problem.known, problem.evidence)
     optimum = (_at_optimum, (problem.structure,), (*fixed, theta))
     if method != "optax":
-        return prefetch(optimum)
+        return [prefetch(optimum)]
     bounds = (problem.lower, problem.upper, problem.scale)
     limit = np.asarray(problem.case.solve.max_iterations)
     seeds = np.repeat(theta[None, :], TURN_ROWS, axis=0)
-    return prefetch(
-        (least_squares_jit, (problem.structure,), (*fixed, theta, *bounds, limit)),
-        optimum,
-        (objective_batch, (problem.structure,), (*fixed, seeds)),
-    )
+    return [
+        prefetch(
+            (least_squares_jit, (problem.structure,), (*fixed, theta, *bounds, limit)),
+            (objective_batch, (problem.structure,), (*fixed, seeds)),
+        ),
+        prefetch(optimum),
+    ]
 
 
 def _casadi_result(problem, start, speed_slots, estimate, crash3_note) -> Result:

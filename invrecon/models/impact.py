@@ -620,7 +620,7 @@ def validate_planar_impact(
             except ValueError as err:
                 raise ValueError(f"{field}.{err}") from None
     _, _, _, approach, _ = _impact_geometry_compiled(vehicle1, vehicle2, crush_plane_angle)
-    vn = float(approach[0])
+    vn = float(np.asarray(approach)[0])
     if not vn < 0.0:
         raise ValueError(
             f"{prefix}: the impact centres are separating, not approaching, along the normal "
