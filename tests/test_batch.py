@@ -16,6 +16,7 @@ import subprocess
 import sys
 import tomllib
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -26,9 +27,9 @@ from invrecon.batch.results import write_part
 from invrecon.batch.score import score_results
 from invrecon.batch.synthetic import APPROACH_ANGLE_RANGE, SPEED_RANGE, UNKNOWNS, synthetic_case
 from invrecon.batch.worker import SINGLE_THREAD_ENVIRONMENT, solve_chunk
-from invrecon.case import parse_case
+from invrecon.case import load_case, parse_case
 from invrecon.cli import app
-from invrecon.inverse import build_problem
+from invrecon.inverse import build_problem, crash3_estimate, crash3_estimates
 
 from .conftest import ACCORD, CASES
 
@@ -335,3 +336,22 @@ def test_methods_match_the_solver_and_importing_the_command_line_loads_no_jax():
         [sys.executable, "-c", code], capture_output=True, text=True, check=True, env=os.environ
     )
     assert out.stdout.split() == ["False", "False"]
+
+
+def test_the_crash3_estimates_of_a_chunk_together_are_each_cases_own(case_dir):
+    # Three synthetic cases of one structure (their trajectory options in one loop, with the last
+    # repeated to fill the rows) and the pole case (a structure of its own, the vehicle alone).
+    paths = [*sorted(case_dir.glob("synthetic_*.toml"))[:3], CASES / "pole_impact_example.toml"]
+    problems = [build_problem(load_case(path)) for path in paths]
+    together = crash3_estimates(problems)
+    for problem, estimate in zip(problems, together, strict=True):
+        alone = crash3_estimate(problem)
+        assert estimate.method == alone.method
+        np.testing.assert_array_equal(estimate.trajectory_iterations, alone.trajectory_iterations)
+        np.testing.assert_array_equal(estimate.trajectory_converged, alone.trajectory_converged)
+        for field in ("impact_speed", "separation_velocity", "separation_yaw_rate", "delta_v"):
+            expected = getattr(alone, field)
+            np.testing.assert_allclose(getattr(estimate, field), expected, rtol=1e-10, atol=1e-12)
+    # The cases' lanes stop at different iterations: the first to stop is held while the others go on.
+    iterations = [int(np.max(e.trajectory_iterations)) for e in together[:3]]
+    assert max(iterations) > min(iterations)

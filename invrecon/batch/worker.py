@@ -101,17 +101,61 @@ def solve_chunk(chunk: list[dict[str, Any]], method: str) -> list[dict[str, Any]
     import invrecon.inverse  # noqa: F401  (imported before the first case is timed)
 
     worker = f"{platform.node()}:{os.getpid()}"
-    rows = []
-    for item in chunk:
+    rows = _crash3_rows(chunk) if method == "crash3" else [_solved_row(item, method) for item in chunk]
+    for row in rows:
+        row["worker"] = worker
+    return rows
+
+
+def _solved_row(item: dict[str, Any], method: str) -> dict[str, Any]:
+    """One case read, built and solved, or its error row; with its wall and compile time."""
+    start, compiled = time.perf_counter(), compile_seconds()
+    try:
+        case, problem = _built(item)
+        row = _row(item, case, problem, _solved(problem, method))
+    except Exception as err:  # a bad case is a row, whatever went wrong in it
+        row = error_row(item, method, _message(err))
+    row["wall_time_s"] = time.perf_counter() - start
+    row["compile_time_s"] = compile_seconds() - compiled
+    return row
+
+
+def _crash3_rows(chunk: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The chunk's cases read and built one by one, then their crash3 estimates together
+    (:func:`invrecon.inverse.crash3_results`: the trajectory options of all of them in one loop,
+    which gives each case's own estimate in less time). A row's time is its own reading and building
+    plus an equal share of the estimates' time after compilation; the compilation, if any, counts for
+    the first case, as it would one case at a time. Should the estimates together raise, each case is
+    solved alone, so that only a case that fails by itself is a failed row."""
+    from invrecon.inverse import crash3_results
+
+    rows: list[dict[str, Any] | None] = [None] * len(chunk)
+    built, times = [], []
+    for k, item in enumerate(chunk):
         start, compiled = time.perf_counter(), compile_seconds()
         try:
-            row = _solve_case(item, method)
+            built.append((k, *_built(item)))
         except Exception as err:  # a bad case is a row, whatever went wrong in it
-            row = error_row(item, method, _message(err))
-        row["wall_time_s"] = time.perf_counter() - start
-        row["compile_time_s"] = compile_seconds() - compiled
-        row["worker"] = worker
-        rows.append(row)
+            rows[k] = error_row(item, "crash3", _message(err))
+        times.append((time.perf_counter() - start, compile_seconds() - compiled))
+    start, compiled = time.perf_counter(), compile_seconds()
+    try:
+        results = crash3_results([problem for _, _, problem in built])
+    except Exception:
+        return [_solved_row(item, "crash3") for item in chunk]
+    compiling = compile_seconds() - compiled
+    share = (time.perf_counter() - start - compiling) / max(len(built), 1)
+    for n, ((k, case, problem), result) in enumerate(zip(built, results, strict=True)):
+        try:
+            if isinstance(result, Exception):
+                raise result
+            rows[k] = _row(chunk[k], case, problem, result)
+        except Exception as err:  # a bad case is a row, whatever went wrong in it
+            rows[k] = error_row(chunk[k], "crash3", _message(err))
+        first = compiling if n == 0 else 0.0
+        times[k] = (times[k][0] + share + first, times[k][1] + first)
+    for row, (wall, compiled) in zip(rows, times, strict=True):
+        row["wall_time_s"], row["compile_time_s"] = wall, compiled
     return rows
 
 
@@ -139,14 +183,23 @@ def _message(err: Exception) -> str:
     return f"{type(err).__name__}: {err}"
 
 
-def _solve_case(item: dict[str, Any], method: str) -> dict[str, Any]:
-    """Read, build and solve one case (the heavy imports happen here, in the worker)."""
+def _built(item: dict[str, Any]):
+    """The case and its problem (the heavy imports happen here, in the worker)."""
     from invrecon.case import parse_case
-    from invrecon.inverse import build_problem, solve_problem
+    from invrecon.inverse import build_problem
 
     case = parse_case(tomllib.loads(item["text"]), item["key"])
-    problem = build_problem(case)
-    result = solve_problem(problem, method)
+    return case, build_problem(case)
+
+
+def _solved(problem, method: str):
+    from invrecon.inverse import solve_problem
+
+    return solve_problem(problem, method)
+
+
+def _row(item: dict[str, Any], case, problem, result) -> dict[str, Any]:
+    """The result row of a solved case: its estimate, and the truth where the case records it."""
     try:
         truth = [float(v) for v in problem.truth()]
     except ValueError:

@@ -7,7 +7,7 @@ imported on first use) or the crash3 estimate (SPIN2, its trajectory option, mom
 :class:`Result` with 95 % Laplace intervals and diagnostics. See docs/inverse.md.
 """
 
-from invrecon.inverse.crash3 import Crash3Estimate, crash3_estimate, turn_variants
+from invrecon.inverse.crash3 import Crash3Estimate, crash3_estimate, crash3_estimates, turn_variants
 from invrecon.inverse.problem import Problem, Unknown, build_problem, predict, residuals
 from invrecon.inverse.result import (
     METHODS,
@@ -15,6 +15,7 @@ from invrecon.inverse.result import (
     Result,
     SeparationEstimate,
     VehicleResult,
+    crash3_results,
     solve_problem,
 )
 from invrecon.inverse.solvers import least_squares, least_squares_batch, multi_start, solve_starts
@@ -30,6 +31,8 @@ __all__ = [
     "VehicleResult",
     "build_problem",
     "crash3_estimate",
+    "crash3_estimates",
+    "crash3_results",
     "least_squares",
     "least_squares_batch",
     "multi_start",

@@ -19,6 +19,10 @@ object takes it): only the vehicle's separation velocity is found (SPIN2 and the
 for that vehicle alone), and its impact speed is the separation velocity less its rigid-barrier
 delta-V (seed 001, eq. 35 with M2 -> infinity, times 1 + e) along the principal direction of force,
 projected on its approach direction; that needs the vehicle's crush profile.
+
+:func:`crash3_estimates` gives the estimates of several cases (a batch's chunk) with the trajectory
+options of each structure's cases in one loop (:func:`trajectory_options`): every case's own result,
+in about two thirds of the time.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
+from collections.abc import Sequence
 from functools import partial
 from typing import NamedTuple
 
@@ -39,7 +44,8 @@ from invrecon.inverse.problem import Evidence, Known, Problem, Structure, impact
 from invrecon.models.geometry import rotate
 from invrecon.models.impact import MAX_CONDITION_NUMBER, approach_condition_number, crash_linear_momentum
 from invrecon.models.spin import spin2_separation
-from invrecon.models.trajectory import PlanarState, rest_states, separation_state
+from invrecon.models.trajectory import PlanarState, Scene, Settings, rest_states, separation_state
+from invrecon.vehicle import Vehicle, WheelConditions
 
 TRAJECTORY_ITERATIONS = 16
 """Broyden iterations at most of the trajectory option (one spin-out simulation per vehicle each)."""
@@ -47,6 +53,10 @@ TRAJECTORY_ITERATIONS = 16
 TRAJECTORY_TOLERANCE = 0.1
 """The trajectory option has converged when each vehicle's simulated rest is within this many
 standard deviations of its measured rest, in x, y and heading."""
+
+OPTION_CASES = 8
+"""Cases at most whose trajectory options :func:`crash3_estimates` runs in one loop (a batch's chunk:
+:data:`invrecon.batch.engine.CHUNK_CASES`)."""
 
 FIRST_STEP = 0.5
 """The first Broyden step goes this fraction of the way SPIN2's Jacobian points. Full steps
@@ -109,41 +119,89 @@ def trajectory_option(
     Jacobian d w_SPIN2 / d rest, times sd and :data:`FIRST_STEP`, is the first H, and w_SPIN2 the
     start. The rest heading is compared as measured (whole turns count, as in SPIN2).
     """
+    lanes = _option_lanes(structure, known, evidence, theta, spin2)
+    return _with_fixed_partner(structure, _adjusted(lanes, structure.settings))
+
+
+@partial(jax.jit, static_argnames=("structure",))
+def trajectory_options(
+    structure: Structure, known: Known, evidence: Evidence, theta: Array, spin2: Array
+) -> TrajectoryOption:
+    """:func:`trajectory_option` of several cases of one structure (a leading axis of cases on every
+    input and output), every moving vehicle of every case a lane of one Broyden loop.
+
+    Each lane steps, and is held, exactly as it is in its case's own option, so the results are those
+    of the cases one at a time; the loop ends when the last lane has converged or run out of
+    iterations. One loop over all the cases' spin-outs costs much less than a loop per case: a
+    spin-out's step is mostly the overhead of its kernels, which a wider batch shares.
+    """
+    lanes = jax.vmap(partial(_option_lanes, structure))(known, evidence, theta, spin2)
+    cases, per_case = lanes.heading.shape
+    flat = jax.tree_util.tree_map(lambda a: a.reshape(cases * per_case, *a.shape[2:]), lanes)
+    option = _adjusted(flat, structure.settings)
+    option = jax.tree_util.tree_map(lambda a: a.reshape(cases, per_case, *a.shape[1:]), option)
+    return jax.vmap(partial(_with_fixed_partner, structure))(option)
+
+
+class _Lanes(NamedTuple):
+    """The trajectory option's inputs, one lane per moving vehicle (the leading axis)."""
+
+    vehicles: Vehicle
+    wheels: WheelConditions
+    scenes: Scene
+    position: Array
+    heading: Array
+    rest: Array
+    sd: Array
+    start: Array
+    inverse: Array
+
+
+def _option_lanes(
+    structure: Structure, known: Known, evidence: Evidence, theta: Array, spin2: Array
+) -> _Lanes:
+    """The moving vehicles' spin-out inputs, rests and SPIN2 starts: both vehicles, or against a
+    fixed object the vehicle alone."""
     p, _ = impact_at(structure, known, theta)
     vehicles, wheels, scene = spin_out_inputs(known, p)
-    # Both vehicles, or against a fixed object the vehicle alone; the loops are written for the lanes.
     vehicles, wheels, position, heading, rest, sd, inputs = jax.tree_util.tree_map(
         lambda a: a[structure.moving_slots],
         (vehicles, wheels, known.position, known.heading, evidence.rest, evidence.rest_sd, spin2),
     )
     scenes = jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (heading.shape[0], *jnp.shape(a))), scene)
-
-    def misfit(w):
-        initial = PlanarState(
-            x=position[:, 0],
-            y=position[:, 1],
-            heading=heading,
-            velocity_x=w[:, 0],
-            velocity_y=w[:, 1],
-            yaw_rate=w[:, 2],
-        )
-        out = rest_states(vehicles, wheels, scenes, initial, structure.settings).state
-        return (jnp.stack([out.x, out.y, out.heading], axis=-1) - rest) / sd
-
     start = jax.vmap(spin2_velocity)(rest, position, heading, inputs)
     inverse = (
         FIRST_STEP * jax.vmap(jax.jacfwd(spin2_velocity))(rest, position, heading, inputs) * sd[:, None, :]
     )
+    return _Lanes(vehicles, wheels, scenes, position, heading, rest, sd, start, inverse)
+
+
+def _adjusted(lanes: _Lanes, settings: Settings) -> TrajectoryOption:
+    """Broyden's method on every lane at once (:func:`trajectory_option`'s notes); a lane that has
+    converged or run out of iterations is held while the others step."""
+
+    def misfit(w):
+        initial = PlanarState(
+            x=lanes.position[:, 0],
+            y=lanes.position[:, 1],
+            heading=lanes.heading,
+            velocity_x=w[:, 0],
+            velocity_y=w[:, 1],
+            yaw_rate=w[:, 2],
+        )
+        out = rest_states(lanes.vehicles, lanes.wheels, lanes.scenes, initial, settings).state
+        return (jnp.stack([out.x, out.y, out.heading], axis=-1) - lanes.rest) / lanes.sd
 
     def unfinished(k, g):
         return (k < TRAJECTORY_ITERATIONS) & (jnp.max(jnp.abs(g), axis=-1) > TRAJECTORY_TOLERANCE)
 
     def broyden(carry):
-        # Each lane steps until it has converged or run out of iterations; the others are held.
         k, w, g, h = carry
         active = unfinished(k, g)
         w_next = w - jnp.einsum("lij,lj->li", h, g)
-        g_next = misfit(w_next)
+        # A held lane is simulated from rest (its run ends at once, so it never keeps the loop of
+        # spin-outs going); what that gives is not kept.
+        g_next = misfit(jnp.where(active[:, None], w_next, 0.0))
         dw, dg = w_next - w, g_next - g
         step = dw - jnp.einsum("lij,lj->li", h, dg)
         h_next = (
@@ -156,15 +214,20 @@ def trajectory_option(
 
         return k + active, held(w_next, w), held(g_next, g), held(h_next, h)
 
-    none_yet = jnp.zeros(heading.shape[0], dtype=int)
+    none_yet = jnp.zeros(lanes.heading.shape[0], dtype=int)
     k, w, g, _ = jax.lax.while_loop(
-        lambda c: jnp.any(unfinished(c[0], c[2])), broyden, (none_yet, start, misfit(start), inverse)
+        lambda c: jnp.any(unfinished(c[0], c[2])),
+        broyden,
+        (none_yet, lanes.start, misfit(lanes.start), lanes.inverse),
     )
     converged = jnp.all(jnp.isfinite(g), axis=-1) & (jnp.max(jnp.abs(g), axis=-1) <= TRAJECTORY_TOLERANCE)
-    option = TrajectoryOption(start, w, g, k, converged)
+    return TrajectoryOption(lanes.start, w, g, k, converged)
+
+
+def _with_fixed_partner(structure: Structure, option: TrajectoryOption) -> TrajectoryOption:
+    """The option of both slots: a fixed partner does not move, so its lane is at rest."""
     if structure.fixed_partner is None:
         return option
-    # A fixed partner does not move: its lane is at rest.
     still = jax.tree_util.tree_map(jnp.zeros_like, option)._replace(converged=jnp.ones(1, bool))
     pair = (option, still) if structure.fixed_partner == 1 else (still, option)
     return jax.tree_util.tree_map(lambda a, b: jnp.concatenate([a, b]), *pair)
@@ -202,10 +265,44 @@ def crash3_estimate(problem: Problem) -> Crash3Estimate:
         When a vehicle has no rest evidence (SPIN2 needs the path to rest), or the approach
         directions are nearly parallel and the crush profiles of both vehicles are not given.
     """
-    evidence = problem.evidence
-    moving = [i for i, _ in problem.moving]
-    if np.all(np.asarray(evidence.separation_velocity_weight)[moving] > 0):
+    if _separation_measured(problem):
         return _from_measured_separation(problem)
+    _require_rests(problem)
+    return _from_option(problem, _turned_option(problem, 0))
+
+
+def crash3_estimates(problems: Sequence[Problem]) -> list[Crash3Estimate | ValueError]:
+    """:func:`crash3_estimate` of each of several problems, or the error it raises; the trajectory
+    options of up to :data:`OPTION_CASES` problems of one structure at a time in one loop
+    (:func:`trajectory_options`), which gives each its own option in a fraction of the time."""
+    estimates: list[Crash3Estimate | ValueError | None] = [None] * len(problems)
+    simulated: dict[Structure, list[int]] = {}
+    for k, problem in enumerate(problems):
+        try:
+            if _separation_measured(problem):
+                estimates[k] = _from_measured_separation(problem)
+            else:
+                _require_rests(problem)
+                simulated.setdefault(problem.structure, []).append(k)
+        except ValueError as err:
+            estimates[k] = err
+    for rows in simulated.values():
+        for first in range(0, len(rows), OPTION_CASES):
+            group = rows[first : first + OPTION_CASES]
+            for k, option in zip(group, _options([problems[k] for k in group]), strict=True):
+                try:
+                    estimates[k] = _from_option(problems[k], option)
+                except ValueError as err:
+                    estimates[k] = err
+    return estimates
+
+
+def _separation_measured(problem: Problem) -> bool:
+    moving = [i for i, _ in problem.moving]
+    return bool(np.all(np.asarray(problem.evidence.separation_velocity_weight)[moving] > 0))
+
+
+def _require_rests(problem: Problem) -> None:
     for _, vid in problem.moving:
         if problem.case.vehicle(vid).rest is None:
             raise ValueError(
@@ -213,7 +310,23 @@ def crash3_estimate(problem: Problem) -> Crash3Estimate:
                 "vehicle's rest position (SPIN2) or each one's measured separation velocity "
                 "(solve.vehicles.separation)"
             )
-    option = _turned_option(problem, 0)
+
+
+def _options(problems: list[Problem]) -> list[TrajectoryOption]:
+    """The trajectory options of up to :data:`OPTION_CASES` problems of one structure, in one call
+    of :func:`trajectory_options` with the last problem repeated to fill its rows (one compiled
+    function per structure, whatever the count)."""
+    rows = problems + [problems[-1]] * (OPTION_CASES - len(problems))
+    stacked = [
+        jax.tree_util.tree_map(lambda *leaves: np.stack([np.asarray(leaf) for leaf in leaves]), *parts)
+        for parts in ([getattr(p, name) for p in rows] for name in ("known", "evidence", "start", "spin2"))
+    ]
+    options = jax.device_get(exported_call(trajectory_options, (problems[0].structure,), *stacked))
+    return [jax.tree_util.tree_map(lambda a, k=k: a[k], options) for k in range(len(problems))]
+
+
+def _from_option(problem: Problem, option: TrajectoryOption) -> Crash3Estimate:
+    """The estimate from the trajectory option's velocities where it converged, else SPIN2's."""
     converged = np.asarray(option.converged)
     refined = np.where(converged[:, None], np.asarray(option.velocity), np.asarray(option.spin2))
     velocities, yaw_rates = refined[:, :2], refined[:, 2]

@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import threading
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from functools import partial
 
@@ -23,7 +24,7 @@ import numpy as np
 from scipy.special import chdtrc
 
 from invrecon.autodiff import forward_jacobian
-from invrecon.inverse.crash3 import Crash3Estimate, crash3_estimate, turn_variants
+from invrecon.inverse.crash3 import Crash3Estimate, crash3_estimate, crash3_estimates, turn_variants
 from invrecon.inverse.export_cache import exported_call, prefetch
 from invrecon.inverse.problem import (
     LARGE_RESIDUAL,
@@ -319,6 +320,16 @@ def solve_problem(problem: Problem, method: str = "optax") -> Result:
         for thread in loading:
             if thread is not None:
                 thread.join()
+
+
+def crash3_results(problems: Sequence[Problem]) -> list[Result | ValueError]:
+    """``solve_problem(problem, "crash3")`` of each of several problems, or the error it raises, with
+    the trajectory options of the problems of one structure run together
+    (:func:`invrecon.inverse.crash3.crash3_estimates`): the same results in less time (a batch's chunk)."""
+    return [
+        estimate if isinstance(estimate, ValueError) else _crash3_result(problem, estimate)
+        for problem, estimate in zip(problems, crash3_estimates(problems), strict=True)
+    ]
 
 
 def _solve(problem: Problem, method: str) -> Result:
