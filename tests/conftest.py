@@ -1,6 +1,10 @@
-"""Shared fixtures: the bundled cases and the Accord spin-out as model pytrees."""
+"""Shared fixtures: the bundled cases and the Accord spin-out as model pytrees; one compilation cache
+for the test session."""
 
 import copy
+import os
+import shutil
+import tempfile
 import tomllib
 from pathlib import Path
 
@@ -8,12 +12,34 @@ import numpy as np
 import pytest
 
 from invrecon.case import load_case, parse_case
-from invrecon.config import enable_float64
+from invrecon.config import compilation_cache_environment, enable_compilation_cache, enable_float64
 from invrecon.inverse import build_problem
 from invrecon.inverse.problem import predict
 from invrecon.workflows.inputs import initial_state, scene_from_case, vehicle_model, wheel_conditions
 
 enable_float64()
+
+SESSION_CACHE_VARIABLE = "INVRECON_TEST_SESSION_CACHE"
+"""Where the session's compilation cache is: made empty by the first process of the session (the
+controller of ``pytest -n``, or the only one), and inherited by the test workers, the notebooks'
+kernels and the commands the tests start."""
+
+
+def pytest_configure(config):
+    """Keep every compiled function of the session in one cache folder, empty at the session's start.
+
+    The same programs (the bundled cases' solves above all) are compiled by each test worker, each
+    notebook's kernel and each command a test runs as a process; with the cache, the first to compile
+    one writes it and the others load it. A test of a cache of its own sets its own folder."""
+    folder = os.environ.get(SESSION_CACHE_VARIABLE)
+    if folder is None:
+        folder = tempfile.mkdtemp(prefix="invrecon-test-cache-")
+        os.environ[SESSION_CACHE_VARIABLE] = folder
+        config.add_cleanup(lambda: shutil.rmtree(folder, ignore_errors=True))
+    os.environ.update(compilation_cache_environment(Path(folder)))
+    os.environ["INVRECON_CACHE_DIR"] = folder
+    enable_compilation_cache(folder)
+
 
 ROOT = Path(__file__).resolve().parents[1]
 CASES = ROOT / "cases"
