@@ -458,7 +458,7 @@ def _damage_split(problem: Problem, velocities: np.ndarray) -> tuple[np.ndarray,
     speeds, delta = np.zeros(2), np.zeros((2, 2))
     for i, vid in problem.moving:
         pdof = problem.case.vehicle(vid).crush.principal_direction()
-        heading = float(known.heading[i])
+        heading = float(np.asarray(known.heading)[i])
         force = -np.asarray(rotate(heading, np.array([math.cos(pdof), math.sin(pdof)])))
         delta[i] = damage[i] * force
         approach = np.array([math.cos(directions[i]), math.sin(directions[i])])

@@ -715,9 +715,10 @@ _unrotate = jax.jit(unrotate)
 
 def _crash3_result(problem: Problem, estimate: Crash3Estimate) -> Result:
     vehicles = {}
+    headings, directions = np.asarray(problem.known.heading), np.asarray(problem.known.direction)
+    energies = np.asarray(problem.evidence.crush_energy)
     for i, vid in problem.moving:
-        heading = float(problem.known.heading[i])
-        direction = float(problem.known.direction[i])
+        heading, direction = float(headings[i]), float(directions[i])
         impact_velocity = estimate.impact_speed[i] * np.array([math.cos(direction), math.sin(direction)])
         change = estimate.separation_velocity[i] - impact_velocity
         longitudinal, lateral = (float(x) for x in _unrotate(heading, change))
@@ -725,7 +726,7 @@ def _crash3_result(problem: Problem, estimate: Crash3Estimate) -> Result:
         spec = problem.case.vehicle(vid)
         ees = None
         if problem.crush_available:
-            energy = float(problem.evidence.crush_energy[i])
+            energy = float(energies[i])
             ees = Estimate(math.sqrt(2.0 * energy / spec.mass_kg))
         vehicles[vid] = VehicleResult(
             vehicle_id=vid,

@@ -12,6 +12,7 @@ import numpy as np
 from invrecon.case import Case, VehicleSpec
 from invrecon.models.spin import Spin2Separation, spin2_separation
 from invrecon.models.trajectory import Rest, rest_state, trajectory
+from invrecon.vehicle import Vehicle
 from invrecon.workflows.inputs import (
     initial_state,
     scene_from_case,
@@ -39,6 +40,8 @@ class VehicleRun:
 
 _rest = jax.jit(rest_state, static_argnames="settings")
 _history = jax.jit(trajectory, static_argnames="settings")
+_static_wheel_loads = jax.jit(Vehicle.static_wheel_loads)
+# One compiled function: run eagerly, its operations would be a dispatch each.
 
 
 def simulate_vehicle(
@@ -90,7 +93,7 @@ def deceleration_fraction(spec: VehicleSpec, friction: float) -> float:
     slip s the brush force C_s s / (1 - s) over the friction force, at most 1.
     """
     vehicle = vehicle_model(spec)
-    loads = np.asarray(vehicle.static_wheel_loads())
+    loads = np.asarray(_static_wheel_loads(vehicle))
     wheels = spec.wheel_list
     shares = []
     for wheel, load in zip(wheels, loads, strict=True):
