@@ -532,9 +532,9 @@ class Problem:
     evidence: Evidence
     crush_available: bool
     notes: tuple[str, ...]
-    spin2: Array
+    spin2: np.ndarray
     """(2, 4) each vehicle's SPIN2 inputs: a + b [m], k^2 [m^2], mu, theta (the crash3 estimate)."""
-    damage_delta_v: Array | None
+    damage_delta_v: np.ndarray | None
     """[m/s] (2,) the damage-only delta-V of each vehicle (with the case's restitution), or None
     without both crush profiles."""
 
@@ -713,7 +713,7 @@ def _in_both_slots(specs) -> list:
     return [vehicle if spec is None else spec for spec in specs]
 
 
-def _damage_delta_v(specs, damage: list[CrushResult], restitution: float) -> Array:
+def _damage_delta_v(specs, damage: list[CrushResult], restitution: float) -> np.ndarray:
     """[m/s] (2,) each slot's damage-only delta-V (seed 001, eqs. 35, 36, times 1 + e): of both
     vehicles, or against a fixed partner the vehicle's rigid-barrier delta-V and 0 in the object's."""
     moving = [spec for spec in specs if spec is not None]
