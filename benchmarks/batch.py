@@ -14,7 +14,9 @@ and prints, per run: the wall time, the cases per second over it, the share of t
 compiling, and the workers' time per case after compilation (what one more case costs a warm worker:
 its reciprocal is the cases per second per core that a large batch approaches). Last, the score of
 the full solve's 1-worker results (errors against the truth, coverage of the 95 % intervals).
-Each run writes a fresh results folder, so each worker compiles each structure once in every run.
+Each run writes a fresh results folder, so each worker compiles each structure once in every run;
+``--cache fresh`` gives each run a new, empty compilation cache instead (what the ``invrecon batch``
+command uses by default), which its workers share, as on a fresh machine.
 The workers run with XLA's multi-output fusion, as those of ``invrecon batch`` do (``--fusion off``
 without it).
 """
@@ -29,7 +31,7 @@ from pathlib import Path
 
 from invrecon.batch import read_results, run_batch, score_results, write_synthetic_set
 from invrecon.batch.worker import SINGLE_THREAD_ENVIRONMENT, limit_threads
-from invrecon.config import enable_multi_output_fusion
+from invrecon.config import compilation_cache_environment, enable_multi_output_fusion
 
 
 def _synthetic_set(folder: Path, count: int, seed: int) -> list[Path]:
@@ -46,6 +48,16 @@ def _listing(paths: list[Path], target: Path) -> Path:
     return target
 
 
+def _new_cache(work: Path, fresh: bool) -> dict[str, str]:
+    """The environment of a new, empty compilation cache in ``work`` (set here, so that the workers
+    started next inherit it), or none."""
+    if not fresh:
+        return {}
+    environment = compilation_cache_environment(Path(tempfile.mkdtemp(prefix="jax-cache-", dir=work)))
+    os.environ.update(environment)
+    return environment
+
+
 def _run(listing: Path, out: Path, method: str, workers: int | None = None, scheduler: str | None = None):
     summary = run_batch(listing, out, method, workers=workers, scheduler=scheduler)
     rows = read_results(out)
@@ -60,6 +72,9 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--folder", type=Path, default=None, help="folder of the synthetic set (kept)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--fusion", choices=("on", "off"), default="on", help="XLA's multi-output fusion")
+    parser.add_argument(
+        "--cache", choices=("off", "fresh"), default="off", help="no compilation cache, or a new one per run"
+    )
     args = parser.parse_args(argv)
     if args.fusion == "on":
         enable_multi_output_fusion()
@@ -80,17 +95,19 @@ def main(argv: list[str]) -> int:
             continue
         for label, workers in (("local, 1 worker", 1), ("local, 2 workers", 2)):
             print(f"{method}: {count} cases, {label} ...", flush=True)
+            _new_cache(work, args.cache == "fresh")
             summary, rows, warm = _run(listing, work / f"{method}-{workers}", method, workers=workers)
             lines.append((method, count, label, summary, warm))
             if method == "optax" and workers == 1:
                 full_rows = rows
         print(f"{method}: {count} cases, Dask LocalCluster, 2 workers ...", flush=True)
+        cache = _new_cache(work, args.cache == "fresh")
         with LocalCluster(
             n_workers=2,
             threads_per_worker=1,
             processes=True,
             dashboard_address=None,
-            env={**SINGLE_THREAD_ENVIRONMENT, "XLA_FLAGS": os.environ["XLA_FLAGS"]},
+            env={**SINGLE_THREAD_ENVIRONMENT, "XLA_FLAGS": os.environ["XLA_FLAGS"], **cache},
         ) as cluster:
             summary, _, warm = _run(
                 listing, work / f"{method}-dask", method, scheduler=cluster.scheduler_address

@@ -1,5 +1,7 @@
 """Exported artefacts of the solve's compiled functions: the same answers, from memory or from disk."""
 
+import subprocess
+import sys
 from concurrent.futures import ThreadPoolExecutor
 from typing import NamedTuple
 
@@ -112,3 +114,35 @@ def test_a_failed_prefetch_leaves_the_call_to_the_plain_function(folder, monkeyp
     out = export_cache.exported_call(_model, (2,), tree, weight)
     assert float(out.total) == pytest.approx(2.5 * 14.0)
     assert list(folder.glob("*.jax")) == []
+
+
+_TRACED_ONCE = """
+import sys, time
+from invrecon.config import enable_compilation_cache, enable_float64
+enable_compilation_cache(sys.argv[1])
+enable_float64()
+import jax.numpy as jnp
+from invrecon.inverse.export_cache import exported_call
+
+def slow(x):
+    print("traced", flush=True)
+    time.sleep(2.0)  # long enough for the other process to ask for the same function meanwhile
+    return jnp.sin(x) * 2.0
+
+print(repr(float(exported_call(slow, (), jnp.arange(3.0)).sum())))
+"""
+
+
+def test_processes_sharing_a_cache_make_each_artefact_once(tmp_path):
+    # Two processes start on the same function at once: one exports and compiles it, the other waits
+    # for its lock and then reads the artefact (no trace of its own), with the same answer.
+    command = [sys.executable, "-c", _TRACED_ONCE, str(tmp_path / "jax")]
+    runs = [
+        subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(2)
+    ]
+    outputs = [run.communicate(timeout=300) for run in runs]
+    assert [run.returncode for run in runs] == [0, 0], [err[-2000:] for _, err in outputs]
+    lines = [out.split() for out, _ in outputs]
+    assert sum(words.count("traced") for words in lines) == 1
+    assert lines[0][-1] == lines[1][-1]
+    assert float(lines[0][-1]) == pytest.approx(2.0 * np.sum(np.sin(np.arange(3.0))), rel=1e-14)

@@ -14,6 +14,9 @@ about 0.2 s per MB on a CPU core (the forward-mode Jacobian at the solve's optim
 is compiled once per process and kept; :func:`prefetch` starts that in a background thread, so that
 the caller can do other work meanwhile.
 
+Processes that share the folder (a batch's workers) take a lock per artefact while one of them makes
+and compiles it, so that each function is compiled once, not once a process (:func:`_made`).
+
 It is on where the compilation cache is on (the ``invrecon`` command; a library user by
 :func:`invrecon.config.enable_compilation_cache`), and a plain call otherwise. Any failure to
 export, write or read an artefact falls back to the plain call: the cache can only save time.
@@ -21,6 +24,7 @@ export, write or read an artefact falls back to the plain call: the cache can on
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import pickle
@@ -160,16 +164,42 @@ def _loaded(folder: Path, key: str, fun, static: tuple, treedef, leaves, quiet: 
 
 def _made(folder: Path, key: str, fun, static: tuple, treedef, leaves):
     """Read the artefact from disk, or export it and write it; then compile it (which the
-    compilation cache answers where an earlier process compiled it)."""
-    path = folder / f"{key}.jax"
-    if path.is_file():
-        exported_bytes, out_tree = pickle.loads(path.read_bytes())
-        exported = jax.export.deserialize(bytearray(exported_bytes))
-    else:
-        exported, out_tree = _export(fun, static, treedef, leaves)
-        write_atomically(path, pickle.dumps((bytes(exported.serialize()), out_tree)))
-    shapes = [jax.ShapeDtypeStruct(leaf.shape, leaf.dtype) for leaf in leaves]
-    return jax.jit(exported.call).lower(*shapes).compile(), out_tree
+    compilation cache answers where an earlier process compiled it).
+
+    Under a lock that the processes sharing the folder take for this key (:func:`_one_process_at_a_time`):
+    where several start on the same function at once (a batch's workers on their first case of a
+    structure), one exports and compiles it while the others compile other functions, or wait, and
+    then find it in the caches, so that each function is compiled once rather than once a process."""
+    with _one_process_at_a_time(folder / f"{key}.lock"):
+        path = folder / f"{key}.jax"
+        if path.is_file():
+            exported_bytes, out_tree = pickle.loads(path.read_bytes())
+            exported = jax.export.deserialize(bytearray(exported_bytes))
+        else:
+            exported, out_tree = _export(fun, static, treedef, leaves)
+            write_atomically(path, pickle.dumps((bytes(exported.serialize()), out_tree)))
+        shapes = [jax.ShapeDtypeStruct(leaf.shape, leaf.dtype) for leaf in leaves]
+        return jax.jit(exported.call).lower(*shapes).compile(), out_tree
+
+
+@contextlib.contextmanager
+def _one_process_at_a_time(path: Path):
+    """Hold an exclusive lock on the file ``path`` (made where missing) while the block runs; no lock
+    where the platform has no ``fcntl`` (the processes then compile side by side, as without it).
+
+    The holder never waits for another lock, so processes that each hold one go on."""
+    try:
+        import fcntl
+    except ImportError:
+        yield
+        return
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
 
 
 def _export(fun, static: tuple, treedef, leaves):
