@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from invrecon.batch import plan_chunks, read_results, run_batch, structure_key
+from invrecon.batch import plan_chunks, read_results, run_batch, structure_key, worker
 from invrecon.batch.cases import find_case_files
 from invrecon.batch.engine import CHUNK_CASES, METHODS
 from invrecon.batch.results import write_part
@@ -355,3 +355,18 @@ def test_the_crash3_estimates_of_a_chunk_together_are_each_cases_own(case_dir):
     # The cases' lanes stop at different iterations: the first to stop is held while the others go on.
     iterations = [int(np.max(e.trajectory_iterations)) for e in together[:3]]
     assert max(iterations) > min(iterations)
+
+
+def test_compile_events_that_overlap_count_once(monkeypatch):
+    # Each event is reported at its end; one that overlaps the one before (a compilation in another
+    # thread) adds only the time outside it.
+    clock = iter([10.0, 11.0, 20.0])
+    monkeypatch.setattr(worker.time, "perf_counter", lambda: next(clock))
+    monkeypatch.setattr(worker, "_compiling", [])
+    event = "/jax/core/compile/backend_compile_duration"
+    before = worker.compile_seconds()
+    worker._on_event(event, 4.0)  # 6 to 10
+    worker._on_event(event, 3.0)  # 8 to 11
+    worker._on_event("/jax/other", 5.0)  # not a compile event
+    worker._on_event(event, 1.0)  # 19 to 20
+    assert worker.compile_seconds() - before == pytest.approx(6.0)

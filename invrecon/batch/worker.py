@@ -7,9 +7,11 @@ cached in the process, so every case after the first of a structure reuses that 
 Compile time is measured with JAX's monitoring events: the durations of tracing to a jaxpr
 (``/jax/core/compile/jaxpr_trace_duration``), lowering to MLIR
 (``/jax/core/compile/jaxpr_to_mlir_module_duration``) and the XLA compilation
-(``/jax/core/compile/backend_compile_duration``), summed over the process; a case's compile time is
-what they added while it ran (jitted functions and the eager operations compiled on their first
-use alike). With more than one thread solving in one process the sums mix the threads' cases.
+(``/jax/core/compile/backend_compile_duration``): the time during which at least one of them ran,
+over the process (events that overlap, as the solve's compilations in background threads where the
+compilation cache is on, count once); a case's compile time is what that added while it ran
+(jitted functions and the eager operations compiled on their first use alike). With more than one
+thread solving in one process it would mix the threads' cases.
 
 This module imports only the standard library and :mod:`invrecon.config` (which imports no JAX) at
 the top, so that a new worker process can set its thread limits (:func:`limit_threads`) before JAX
@@ -44,7 +46,8 @@ COMPILE_EVENTS = (
 )
 """JAX monitoring events whose durations count as compile time."""
 
-_compile_seconds = 0.0
+_compiling: list[tuple[float, float]] = []
+"""The process's compile events as disjoint (start, end) intervals [s, ``time.perf_counter``], in order."""
 _compile_lock = threading.Lock()
 _listening = False
 
@@ -66,10 +69,16 @@ def limit_threads() -> None:
 
 
 def _on_event(event: str, duration: float, **_: Any) -> None:
-    global _compile_seconds
+    """Add a compile event that has just ended, merged with those it overlaps (each event is
+    reported at its end, so the intervals end in order and only the last ones can overlap it)."""
     if event in COMPILE_EVENTS:
+        end = time.perf_counter()
+        start = end - duration
         with _compile_lock:
-            _compile_seconds += duration
+            while _compiling and _compiling[-1][1] >= start:
+                earlier, later = _compiling.pop()
+                start, end = min(start, earlier), max(end, later)
+            _compiling.append((start, end))
 
 
 def compile_seconds() -> float:
@@ -81,7 +90,7 @@ def compile_seconds() -> float:
 
             jax.monitoring.register_event_duration_secs_listener(_on_event)
             _listening = True
-        return _compile_seconds
+        return sum(end - start for start, end in _compiling)
 
 
 def solve_chunk(chunk: list[dict[str, Any]], method: str) -> list[dict[str, Any]]:
