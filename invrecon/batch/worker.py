@@ -118,10 +118,12 @@ def solve_chunk(chunk: list[dict[str, Any]], method: str) -> list[dict[str, Any]
 
 def _solved_row(item: dict[str, Any], method: str) -> dict[str, Any]:
     """One case read, built and solved, or its error row; with its wall and compile time."""
+    from invrecon.inverse import solve_problem
+
     start, compiled = time.perf_counter(), compile_seconds()
     try:
         case, problem = _built(item)
-        row = _row(item, case, problem, _solved(problem, method))
+        row = _row(item, case, problem, solve_problem(problem, method))
     except Exception as err:  # a bad case is a row, whatever went wrong in it
         row = error_row(item, method, _message(err))
     row["wall_time_s"] = time.perf_counter() - start
@@ -199,12 +201,6 @@ def _built(item: dict[str, Any]):
 
     case = parse_case(tomllib.loads(item["text"]), item["key"])
     return case, build_problem(case)
-
-
-def _solved(problem, method: str):
-    from invrecon.inverse import solve_problem
-
-    return solve_problem(problem, method)
 
 
 def _row(item: dict[str, Any], case, problem, result) -> dict[str, Any]:
