@@ -70,7 +70,7 @@ def main() -> None:
         _, t_r = median_ms(residual, z, options.repeats)
         _, t_d = median_ms(differences, z, options.repeats)
         _, t_f = median_ms(forward, z, options.repeats)
-        J_d = np.asarray(differences(z))
+        J_d = np.asarray(differences(z)[1])
         J_f = np.asarray(forward(z)[1])
         error = np.max(np.abs(J_d - J_f) / (np.max(np.abs(J_f), axis=0, keepdims=True) + 1e-300))
         print(

@@ -111,7 +111,10 @@ def test_the_searchs_difference_jacobian_is_forward_modes(solved, problem):
         np.testing.assert_allclose(
             r, residuals(problem.structure, problem.known, problem.evidence, theta), atol=1e-10
         )
-        J = np.asarray(differences(theta / scale)) / np.asarray(scale)[None, :]
+        r_batch, J = differences(theta / scale)
+        # The batch's first run is the point's own: its residuals are the search's.
+        np.testing.assert_allclose(r_batch, r, atol=1e-10)
+        J = np.asarray(J) / np.asarray(scale)[None, :]
         largest = np.max(np.abs(exact), axis=0)
         assert np.all(largest > 0)
         assert np.max(np.abs(J - exact) / largest) < 1e-5
@@ -192,7 +195,8 @@ def test_payload_has_the_documented_keys(solved):
     assert accord["ees_mps"]["lo"] is None and accord["ees_mps"]["value"] > 0
     assert set(payload["unknowns"]) == set(solved.unknowns)
     assert payload["vehicles"]["accord"]["rest_fit"]["miss_m"] < 0.05
-    assert payload["evaluations"] >= 2 and payload["residual_evaluations"] >= 1
+    # A case with spin-outs evaluates the residuals and their Jacobian together at every trial.
+    assert payload["evaluations"] >= payload["iterations"] >= 2 and payload["residual_evaluations"] == 0
 
 
 def test_the_secondary_start_is_seeded_by_another_turn_count(solved, problem):

@@ -139,11 +139,13 @@ def solve(
     if report is not None:
         check_output(report, "--report")
     from invrecon.inverse import METHODS, build_problem, solve_problem
+    from invrecon.workflows.severity import occupant_range_in_background
 
     if method not in METHODS:
         raise fail(f"--method = {method!r}: use one of {', '.join(METHODS)}")
     spec = read_case(case)
     compiling = None
+    occupant = occupant_range_in_background()
     try:
         problem = build_problem(spec)
         if problem.structure.fixed_partner is not None and (report is not None or plot is not None):
@@ -160,6 +162,8 @@ def solve(
         result = solve_problem(problem, method)
     except ValueError as err:
         raise fail(str(err)) from None
+    finally:
+        occupant.join()
     if plot is not None:
         from invrecon.report.solve_diagram import plot_solution
 

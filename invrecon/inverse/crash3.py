@@ -196,9 +196,11 @@ def _adjusted(lanes: _Lanes, settings: Settings) -> TrajectoryOption:
         return (k < TRAJECTORY_ITERATIONS) & (jnp.max(jnp.abs(g), axis=-1) > TRAJECTORY_TOLERANCE)
 
     def broyden(carry):
-        k, w, g, h = carry
-        active = unfinished(k, g)
-        w_next = w - jnp.einsum("lij,lj->li", h, g)
+        k, w, g, h, started = carry
+        # The first pass simulates the starts; each later one steps the lanes still unfinished. So
+        # the program holds one loop of spin-outs, not one more for the starts (it compiles in less time).
+        active = unfinished(k, g) | ~started
+        w_next = jnp.where(started, w - jnp.einsum("lij,lj->li", h, g), w)
         # A held lane is simulated from rest (its run ends at once, so it never keeps the loop of
         # spin-outs going); what that gives is not kept.
         g_next = misfit(jnp.where(active[:, None], w_next, 0.0))
@@ -208,17 +210,18 @@ def _adjusted(lanes: _Lanes, settings: Settings) -> TrajectoryOption:
             h
             + step[:, :, None] * dg[:, None, :] / jnp.maximum(jnp.sum(dg * dg, axis=-1), 1e-30)[:, None, None]
         )
+        stepped = active & started
 
-        def held(new, old):
-            return jnp.where(active.reshape(-1, *(1,) * (new.ndim - 1)), new, old)
+        def held(new, old, kept=stepped):
+            return jnp.where(kept.reshape(-1, *(1,) * (new.ndim - 1)), new, old)
 
-        return k + active, held(w_next, w), held(g_next, g), held(h_next, h)
+        return k + stepped, held(w_next, w), held(g_next, g, active), held(h_next, h), jnp.asarray(True)
 
     none_yet = jnp.zeros(lanes.heading.shape[0], dtype=int)
-    k, w, g, _ = jax.lax.while_loop(
-        lambda c: jnp.any(unfinished(c[0], c[2])),
+    k, w, g, _, _ = jax.lax.while_loop(
+        lambda c: ~c[4] | jnp.any(unfinished(c[0], c[2])),
         broyden,
-        (none_yet, lanes.start, misfit(lanes.start), lanes.inverse),
+        (none_yet, lanes.start, jnp.zeros_like(lanes.start), lanes.inverse, jnp.asarray(False)),
     )
     converged = jnp.all(jnp.isfinite(g), axis=-1) & (jnp.max(jnp.abs(g), axis=-1) <= TRAJECTORY_TOLERANCE)
     return TrajectoryOption(lanes.start, w, g, k, converged)

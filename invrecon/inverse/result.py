@@ -41,6 +41,7 @@ from invrecon.inverse.solvers import (
     least_squares_jit,
     objective_batch,
     solve_starts,
+    start_objectives,
 )
 from invrecon.models.geometry import unrotate
 from invrecon.models.impact import clock_direction
@@ -79,10 +80,6 @@ converged starts all miss the evidence (:func:`_rescued`)."""
 
 RESCUE_STARTS = 3
 """Starts, the lowest of that screening, run to convergence by the rescue."""
-
-TURN_ROWS = 9
-"""Rows of the objectives of the turn-count seeds: the main start and the eight neighbouring turn
-counts, padded with the main start where fewer are in bounds (one shape, so one compilation)."""
 
 SEED_OBJECTIVE_RATIO = 10.0
 """A candidate seeds a secondary start only where its objective is at most this many times the main
@@ -402,10 +399,10 @@ def _solve(problem: Problem, method: str) -> Result:
 
 def _prefetch(problem: Problem, method: str) -> list[threading.Thread | None]:
     """Load the compiled functions the search and the intervals will call (:func:`prefetch`) in two
-    background threads while the crash3 estimate runs: in one, the Levenberg-Marquardt loop and then
-    the objectives of the turn-count seeds (which the screening, if it comes first, loads itself), in
-    the order the solve calls them; in the other, the quantities and the exact Jacobian at the
-    optimum, the largest, which is then ready when the search ends."""
+    background threads while the crash3 estimate runs: in one, the Levenberg-Marquardt loop (which
+    also gives the objectives of the turn-count seeds, :func:`start_objectives`); in the other, the
+    quantities and the exact Jacobian at the optimum, the largest, which is then ready when the
+    search ends."""
     theta = np.asarray(problem.start, dtype=float)
     fixed = (problem.known, problem.evidence)
     optimum = (_at_optimum, (problem.structure,), (*fixed, theta))
@@ -413,12 +410,8 @@ def _prefetch(problem: Problem, method: str) -> list[threading.Thread | None]:
         return [prefetch(optimum)]
     bounds = (problem.lower, problem.upper, problem.scale)
     limit = np.asarray(problem.case.solve.max_iterations)
-    seeds = np.repeat(theta[None, :], TURN_ROWS, axis=0)
     return [
-        prefetch(
-            (least_squares_jit, (problem.structure,), (*fixed, theta, *bounds, limit)),
-            (objective_batch, (problem.structure,), (*fixed, seeds)),
-        ),
+        prefetch((least_squares_jit, (problem.structure,), (*fixed, theta, *bounds, limit))),
         prefetch(optimum),
     ]
 
@@ -565,8 +558,7 @@ def _screened_starts(
             row[i] = speeds[problem.unknowns[i].vehicle]
         if np.all((row >= lower) & (row <= upper)):
             turned.append(row)
-    padded = np.array(turned + [start] * (TURN_ROWS - len(turned)))
-    objectives = _objectives(problem, padded)[: len(turned)]
+    objectives = start_objectives(problem, np.array(turned))
     threshold = SEED_OBJECTIVE_RATIO * objectives[0]
     chosen = [turned[k] for k in 1 + np.argsort(objectives[1:]) if objectives[k] <= threshold][:count]
     if len(chosen) == count:

@@ -132,11 +132,12 @@ class LeastSquaresResult(NamedTuple):
         where the problem simulates spin-outs).
     iterations : Levenberg-Marquardt iterations.
     evaluations : residual-and-Jacobian evaluations (one batch of n + 1 runs, or one forward pass
-        plus one tangent per unknown): at the start and at each accepted point (under ``vmap``, at
-        every trial).
+        plus one tangent per unknown): at every trial where the problem simulates spin-outs, else
+        at the start and at each accepted point (under ``vmap``, at every trial).
     converged : whether a stopping rule of convergence was met before the iteration limit (gradient,
         EDM, or near a stationary point a small step or a stalled cost; :data:`STOP_REASONS`).
-    residual_evaluations : evaluations of the residuals alone (the rejected trials).
+    residual_evaluations : evaluations of the residuals alone (the rejected trials of a problem
+        without spin-outs).
     edm : [-] the estimated distance to the minimum, g^T (J^T J)^-1 g / 2, at the last point (on
         the unknowns not held at a bound).
     stop : index into :data:`STOP_REASONS`: why the search stopped.
@@ -162,25 +163,26 @@ def residuals_and_jacobian(fun, x: Array) -> tuple[Array, Array]:
 
 def difference_jacobian(
     structure: Structure, known: Known, evidence: Evidence, z: Array, scale: Array, hi: Array
-) -> Array:
-    """d r / d z at the scaled unknowns ``z`` (theta = z * scale) by forward differences along the
-    spin-outs' steps at z: one batch of n + 1 runs in one loop, where the runs at
-    ``z + h_k e_k`` take the steps of the run at z (:func:`invrecon.inverse.problem.residuals_following`).
+) -> tuple[Array, Array]:
+    """r and d r / d z at the scaled unknowns ``z`` (theta = z * scale), the derivative by forward
+    differences along the spin-outs' steps at z: one batch of n + 1 runs in one loop, where the runs
+    at ``z + h_k e_k`` take the steps of the run at z
+    (:func:`invrecon.inverse.problem.residuals_following`).
 
     Holding the steps is what forward mode does too, so the differences converge to the forward-mode
     Jacobian (relative error about :data:`DIFFERENCE_STEP` times the curvature: 1e-6 on the
     intersection case, ``tests/test_solve.py``), without the kinks that a separate stop of each run
     would put in them, at a quarter to a seventh of its cost (``benchmarks/jacobian.py``). The
-    differences' first run is the point itself, which Levenberg-Marquardt has evaluated already: it
-    leads the batch (the others take its steps), and in a batch whose cost is mostly the loop's
-    steps it costs little. The step
+    batch's first run is the point itself, whose residuals are the first result: in a batch whose
+    cost is mostly the loop's steps, the residuals and the Jacobian together cost little more than
+    the residuals alone (the search evaluates both at every trial). The step
     ``h_k = DIFFERENCE_STEP (1 + |z_k|)`` goes down where it would pass the upper bound ``hi``.
     """
     h = DIFFERENCE_STEP * (1.0 + jnp.abs(z))
     h = jnp.where(z + h > hi, -h, h)
     runs = jnp.concatenate([z[None, :], z[None, :] + jnp.diag(h)]) * scale[None, :]
     r = residuals_following(structure, known, evidence, runs)
-    return ((r[1:] - r[0]) / h[:, None]).T
+    return r[0], ((r[1:] - r[0]) / h[:, None]).T
 
 
 def _distance_to_minimum(gradient: Array, J: Array) -> Array:
@@ -237,7 +239,10 @@ def least_squares(
     turn the step uphill, and the search would zig-zag along the bound). It projects ``z + delta``
     onto the bounds and accepts it when the gain ratio ``rho`` = actual / predicted reduction is
     positive; then ``lambda *= max(1/3, 1 - (2 rho - 1)^3)``, else ``lambda *= nu``, ``nu *= 2``
-    (Nielsen). Non-finite residuals reject the step. A trial costs one residual evaluation; the
+    (Nielsen). Non-finite residuals reject the step. Where the problem simulates spin-outs, a trial
+    costs one batch of n + 1 runs, which gives the residuals and the Jacobian
+    (:func:`difference_jacobian`); most trials are accepted, and one loop of spin-outs in the program
+    compiles in less time than two. Otherwise a trial costs one residual evaluation, and the
     Jacobian is evaluated only where a trial is accepted (``lax.cond``; under ``vmap`` both branches
     run, so a batch evaluates it at every trial).
 
@@ -261,12 +266,21 @@ def least_squares(
     def fun(z):
         return residuals(structure, known, evidence, z * scale)
 
-    def jacobian(z):
-        # Spin-outs make the forward-mode Jacobian about 15 residual evaluations; differences along
-        # their steps cost about 2 (:func:`difference_jacobian`). Without them it is cheap.
+    def residuals_at(z):
+        """r(z), and d r / d z where the problem simulates spin-outs, else None.
+
+        Spin-outs make the forward-mode Jacobian about 15 residual evaluations; differences along
+        their steps cost about 2 and give the residuals too (:func:`difference_jacobian`), so each
+        trial gets both from one loop of spin-outs, the only one in the compiled search. Without
+        spin-outs the Jacobian is cheap, and taken in forward mode where a trial is accepted."""
         if structure.trajectories:
             return difference_jacobian(structure, known, evidence, z, scale, hi)
-        return residuals_and_jacobian(fun, z)[1]
+        return fun(z), None
+
+    def jacobian_at(z, accept, J_z, J):
+        if J_z is not None:
+            return jnp.where(accept, J_z, J)
+        return jax.lax.cond(accept, lambda: residuals_and_jacobian(fun, z)[1], lambda: J)
 
     z0 = jnp.clip(start / scale, lo, hi)
     n_r = jax.eval_shape(fun, z0).shape[0]
@@ -296,13 +310,13 @@ def least_squares(
         # One residual evaluation per pass: the start, then the Adam steps (optax; keep the best
         # point), then Levenberg-Marquardt trials (accepted by the gain ratio). The Jacobian only
         # where the point is accepted.
-        r_t = fun(s.trial)
+        r_t, J_t = residuals_at(s.trial)
         c_t = _finite_cost(r_t)
         in_lm = s.passes > adam_steps
         rho = (s.cost - c_t) / jnp.maximum(s.predicted, 1e-300)
         lm_accept = jnp.isfinite(c_t) & (c_t < s.cost) & (rho > 0)
         accept = jnp.where(in_lm, lm_accept, c_t < s.cost)
-        J = jax.lax.cond(accept, lambda: jacobian(s.trial), lambda: s.J)
+        J = jacobian_at(s.trial, accept, J_t, s.J)
         z, r, cost = (jnp.where(accept, new, old) for new, old in ((s.trial, s.z), (r_t, s.r), (c_t, s.cost)))
         damping, nu = _nielsen_damping(s.damping, s.nu, rho, in_lm, lm_accept)
 
@@ -350,7 +364,7 @@ def least_squares(
             damping,
             nu,
             s.passes + 1,
-            s.jacobians + accept.astype(s.jacobians.dtype),
+            s.jacobians + (accept | (J_t is not None)).astype(s.jacobians.dtype),
             edm,
             stalls,
             stop,
@@ -456,6 +470,16 @@ def solve_starts(problem: Problem, starts: Array, max_iterations: Sequence[int])
     with ThreadPoolExecutor(max_workers=max(1, min(len(starts), os.cpu_count() or 1))) as pool:
         results = list(pool.map(lambda k: jax.device_get(run(k)), range(len(starts))))
     return jax.tree_util.tree_map(lambda *leaves: np.stack(leaves), *results)
+
+
+def start_objectives(problem: Problem, points: Array) -> np.ndarray:
+    """0.5 |r|^2 at each row of ``points`` [SI] (inside the bounds), from the search's own compiled
+    loop (:func:`least_squares_jit`, the rows in parallel threads as :func:`solve_starts` runs them)
+    stopped after its first pass, which evaluates the start: a few points need no program of their
+    own, which a new process would have to compile or read back (for many, :func:`objective_batch`
+    runs them in one loop)."""
+    # The loop makes 1 + ADAM_STEPS + max_iterations passes at most.
+    return np.asarray(solve_starts(problem, points, [-ADAM_STEPS] * len(points)).objective)
 
 
 @partial(jax.jit, static_argnames=("structure",))

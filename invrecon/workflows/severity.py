@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
 from functools import cache
 
 import jax
@@ -275,6 +276,20 @@ def _range_function(shape: str):
         )
 
     return jax.jit(jax.vmap(one))
+
+
+def occupant_range_in_background(shape: str = "half-sine") -> threading.Thread:
+    """Compile :func:`occupant_risk_range`'s function of ``shape`` in a thread of its own, by one call.
+
+    A command that reports the occupant risk after a solve starts it first (join the thread before
+    the report): the compilation, about a second in a new process, then runs while the case is read
+    and the problem built, on the core they leave free, instead of at the end of the command.
+    """
+    thread = threading.Thread(
+        target=occupant_risk_range, args=(1.0, 0.0), kwargs={"shape": shape}, daemon=True
+    )
+    thread.start()
+    return thread
 
 
 def _interval(value: float, interval: tuple[float | None, float | None] | None) -> tuple[float, float]:
