@@ -8,8 +8,9 @@ structure):
   = 2, and again with 3), ``casadi`` (IPOPT from the crash3 start) and ``crash3`` (SPIN2, the
   trajectory option and the momentum split), each with its Laplace intervals and diagnostics;
 - the optax + Levenberg-Marquardt main start alone (one start from the crash3 estimate, no basin
-  search), unbatched (a rejected trial costs residuals only) against the same start under ``vmap``
-  (the baseline: there the Jacobian is evaluated at every trial);
+  search), unbatched against the same start under ``vmap`` (with spin-outs both evaluate the residuals
+  and the Jacobian together at every trial; without, the unbatched search skips the Jacobian at a
+  rejected trial);
 - the number of forward evaluations each used: Levenberg-Marquardt residual-and-Jacobian and
   residual-only evaluations (all starts), IPOPT callback calls with the residual-and-Jacobian and
   residual-only JAX evaluations behind them;
@@ -136,7 +137,7 @@ def main() -> None:
     )
     rows.append(
         (
-            "baseline: the same start under vmap (J at every trial)",
+            "the same start under vmap",
             f"{t_vmapped:.2f} s ({t_vmapped / t_lm:.2f}x the unbatched time); {lm_counts(vmapped)}",
         )
     )

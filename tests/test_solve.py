@@ -20,7 +20,7 @@ from invrecon.cli import app
 from invrecon.data.priors import friction_prior, yaw_inertia_prior
 from invrecon.inverse import build_problem, crash3_estimate, predict, residuals, solve_problem
 from invrecon.inverse.crash3 import turn_variants
-from invrecon.inverse.problem import approach_energy
+from invrecon.inverse.problem import approach_energy, residual_count
 from invrecon.inverse.result import _at_optimum, _screened_starts, laplace_covariance
 from invrecon.inverse.solvers import _distance_to_minimum, difference_jacobian
 from invrecon.units import FOOT, POUND_FORCE, to_si
@@ -111,6 +111,8 @@ def test_the_searchs_difference_jacobian_is_forward_modes(solved, problem):
         np.testing.assert_allclose(
             r, residuals(problem.structure, problem.known, problem.evidence, theta), atol=1e-10
         )
+        # The search sizes its state by the count, without tracing the chain.
+        assert r.shape == (residual_count(len(theta)),) == (len(problem.residual_names()),)
         r_batch, J = differences(theta / scale)
         # The batch's first run is the point's own: its residuals are the search's.
         np.testing.assert_allclose(r_batch, r, atol=1e-10)

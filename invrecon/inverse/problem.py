@@ -516,6 +516,12 @@ RESIDUAL_KINDS += ("angle",) * 2 + ("speed",)
 """The unit kind of each evidence residual (the entries of :func:`residual_parts`)."""
 
 
+def residual_count(unknowns: int) -> int:
+    """The length of :func:`residuals` for ``unknowns`` unknowns: the evidence residuals, then a prior
+    residual per unknown (known without tracing the forward chain, which takes seconds)."""
+    return len(RESIDUAL_KINDS) + unknowns
+
+
 # --------------------------------------------------------------------------------------------------
 # Building a problem from a case
 

@@ -41,6 +41,7 @@ from invrecon.inverse.problem import (
     Known,
     Problem,
     Structure,
+    residual_count,
     residuals,
     residuals_each,
     residuals_following,
@@ -221,7 +222,8 @@ def least_squares(
     start : [SI] the starting unknowns.
     lower, upper : [SI] bounds.
     scale : [SI] typical size of each unknown's uncertainty; the search runs on theta / scale.
-    max_iterations : Levenberg-Marquardt iterations at most.
+    max_iterations : Levenberg-Marquardt iterations at most (``-adam_steps`` stops the search after
+        its first pass, which evaluates the start: :func:`start_objectives`).
     adam_steps : Adam steps first (0 for none).
 
     Returns
@@ -283,7 +285,7 @@ def least_squares(
         return jax.lax.cond(accept, lambda: residuals_and_jacobian(fun, z)[1], lambda: J)
 
     z0 = jnp.clip(start / scale, lo, hi)
-    n_r = jax.eval_shape(fun, z0).shape[0]
+    n_r = residual_count(z0.shape[0])
     state = _LMState(
         z=z0,
         r=jnp.zeros(n_r),
