@@ -309,9 +309,10 @@ def least_squares(
         return ~s.done & (s.passes < limit)
 
     def body(s: _LMState):
-        # One residual evaluation per pass: the start, then the Adam steps (optax; keep the best
-        # point), then Levenberg-Marquardt trials (accepted by the gain ratio). The Jacobian only
-        # where the point is accepted.
+        # One evaluation per pass: the start, then the Adam steps (optax; keep the best point), then
+        # Levenberg-Marquardt trials (accepted by the gain ratio). The Jacobian comes with the
+        # residuals where the problem simulates spin-outs; otherwise it is taken only where the
+        # point is accepted.
         r_t, J_t = residuals_at(s.trial)
         c_t = _finite_cost(r_t)
         in_lm = s.passes > adam_steps
