@@ -169,10 +169,11 @@ def _option_lanes(
         (vehicles, wheels, known.position, known.heading, evidence.rest, evidence.rest_sd, spin2),
     )
     scenes = jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (heading.shape[0], *jnp.shape(a))), scene)
-    start = jax.vmap(spin2_velocity)(rest, position, heading, inputs)
-    inverse = (
-        FIRST_STEP * jax.vmap(jax.jacfwd(spin2_velocity))(rest, position, heading, inputs) * sd[:, None, :]
+    # SPIN2's velocity and its Jacobian from one trace (the value rides along as jacfwd's aux).
+    jacobian, start = jax.vmap(jax.jacfwd(lambda *a: (spin2_velocity(*a),) * 2, has_aux=True))(
+        rest, position, heading, inputs
     )
+    inverse = FIRST_STEP * jacobian * sd[:, None, :]
     return _Lanes(vehicles, wheels, scenes, position, heading, rest, sd, start, inverse)
 
 
