@@ -22,7 +22,12 @@ from invrecon.inverse import build_problem, crash3_estimate, predict, residuals,
 from invrecon.inverse.crash3 import turn_variants
 from invrecon.inverse.problem import approach_energy, residual_count
 from invrecon.inverse.result import _at_optimum, _screened_starts, laplace_covariance
-from invrecon.inverse.solvers import _distance_to_minimum, difference_jacobian
+from invrecon.inverse.solvers import (
+    _distance_to_minimum,
+    difference_jacobian,
+    objective_batch,
+    start_objectives,
+)
 from invrecon.units import FOOT, POUND_FORCE, to_si
 from invrecon.workflows.spin_out import simulate_vehicle
 
@@ -120,6 +125,18 @@ def test_the_searchs_difference_jacobian_is_forward_modes(solved, problem):
         largest = np.max(np.abs(exact), axis=0)
         assert np.all(largest > 0)
         assert np.max(np.abs(J - exact) / largest) < 1e-5
+
+
+def test_the_searchs_first_pass_gives_the_objective_at_each_start(solved, problem):
+    # The turn-count seeds are screened by the search stopped after its first pass (no program of
+    # their own): each row's objective must be the objective at that very point.
+    theta = np.asarray(solved.theta)
+    off = theta.copy()
+    off[:2] *= [1.03, 0.97]  # the impact speeds
+    points = np.stack([theta, off])
+    expected = objective_batch(problem.structure, problem.known, problem.evidence, jnp.asarray(points))
+    np.testing.assert_allclose(start_objectives(problem, points), expected, rtol=1e-9)
+    assert expected[1] > expected[0]
 
 
 def test_delta_v_and_pdof_reproduce_the_worksheet(solved):
