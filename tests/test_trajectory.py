@@ -95,6 +95,35 @@ def test_straight_locked_wheel_skid_obeys_v2_over_2_mu_g(accord):
     assert float(rest.state.heading) == pytest.approx(0.3, abs=1e-9)
 
 
+def test_the_located_stop_has_no_jump_where_the_stop_moves_a_step(accord):
+    """Over +-0.5 % of the separation speed the Accord's stop moves by a step. Stopped at the end of
+    the step, the rest state jumps there (a second difference far above the smooth curve's) and so
+    does the time, by the step; located within the step, neither does."""
+    vehicle, wheels, scene, initial = accord
+    count = 201
+    scale = jnp.linspace(0.995, 1.005, count)
+
+    def batch(tree):
+        return jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, (count, *jnp.shape(a))), tree)
+
+    initials = dataclasses.replace(
+        batch(initial), velocity_x=initial.velocity_x * scale, velocity_y=initial.velocity_y * scale
+    )
+    run = jax.jit(rest_states, static_argnames="settings")
+    jumps, time_jumps = {}, {}
+    for locate in (False, True):
+        settings = Settings(locate_stop=locate)
+        rest = run(batch(vehicle), batch(wheels), batch(scene), initials, settings=settings)
+        assert bool(np.all(np.asarray(rest.stopped)))
+        times = np.asarray(rest.time)
+        assert len(np.unique(np.ceil(times / 0.01 - 1e-6))) >= 2  # the stop moves a step
+        second = np.abs(np.diff(np.asarray(rest.state.as_array())[:, :3], 2, axis=0))
+        jumps[locate] = second.max(axis=0) / np.median(second, axis=0)
+        time_jumps[locate] = np.abs(np.diff(times)).max()
+    assert np.max(jumps[False]) > 15.0 and time_jumps[False] == pytest.approx(0.01)
+    assert np.max(jumps[True]) < 8.0 and time_jumps[True] < 0.001
+
+
 def test_time_limit_is_reported(accord):
     rest = rest_jit(*accord, settings=Settings(max_time=1.0))
     assert not bool(rest.stopped)
@@ -154,11 +183,14 @@ def test_following_runs_take_the_first_runs_steps(accord):
     scenes = dataclasses.replace(batch(scene), friction=frictions)
     following = following_jit(batch(vehicle), batch(wheels), scenes, batch(initial))
     alone = [fast_jit(vehicle, wheels, dataclasses.replace(scene, friction=mu), initial) for mu in frictions]
-    # The first run is the run alone; the others stop when it stops, at its time.
+    # The first run is the run alone; the others stop after its last step (each locating its own
+    # stop within that step or, where it would have gone on, up to a step past it).
     np.testing.assert_allclose(
         following.state.as_array()[0], alone[0].state.as_array(), rtol=1e-12, atol=1e-12
     )
-    assert np.all(np.asarray(following.time) == float(alone[0].time))
+    assert float(following.time[0]) == float(alone[0].time)
+    last_step = np.ceil(float(alone[0].time) / 0.01 - 1e-6) * 0.01
+    assert np.all(np.abs(np.asarray(following.time) - last_step) <= 0.01 + 1e-9)
     assert bool(np.all(np.asarray(following.stopped)))
     assert float(alone[1].time) > float(alone[0].time) > float(alone[2].time)
     # Lower friction, longer slide: the held run is short of its own rest, the other went on.
@@ -212,7 +244,7 @@ def test_the_batch_loops_equal_the_single_runs(accord):
         np.testing.assert_array_equal(np.asarray(ours.stopped), np.asarray(reference.stopped))
     # The high-friction group stops first and is held while the other slides on.
     times = np.asarray(grouped.time)
-    assert np.all(times[0] == times[0, 0]) and np.all(times[1] == times[1, 0]) and times[0, 0] < times[1, 0]
+    assert np.all(np.abs(times - times[:, :1]) <= 0.02) and times[0, 0] + 0.02 < times[1, 0]
     assert len(set(np.asarray(each.time).tolist())) == 6
 
 

@@ -144,6 +144,8 @@ class Settings:
     load_transfer_passes : extra fixed-point passes of the quasi-static load transfer in each force
         evaluation, each warm-started from the previous Runge-Kutta stage: 0 leaves a lag of one
         stage (first order in dt), 1 is converged to second order (the default).
+    locate_stop : locate the stop within the step that meets the criteria (the default;
+        :func:`_located`); False stops at the end of that step, as EDSMAC4's test does.
     """
 
     dt: float = DEFAULT_DT
@@ -151,6 +153,7 @@ class Settings:
     stop_speed: float = 0.25 * MPH
     stop_yaw_rate: float = math.radians(5.0)
     load_transfer_passes: int = 1
+    locate_stop: bool = True
 
     @property
     def max_steps(self) -> int:
@@ -309,12 +312,15 @@ def _derivative(state: Array, transfer: Array, model: _Model, passes: int):
 
 
 def _rk4_step(state, transfer, dt, model, passes):
-    """One Runge-Kutta step; each stage warm-starts the load transfer from the stage before."""
+    """One Runge-Kutta step; each stage warm-starts the load transfer from the stage before.
+
+    Returns the new state, its load transfer, and the state derivative at the step's start.
+    """
     k1, a1 = _derivative(state, transfer, model, passes)
     k2, a2 = _derivative(state + 0.5 * dt * k1, a1, model, passes)
     k3, a3 = _derivative(state + 0.5 * dt * k2, a2, model, passes)
     k4, a4 = _derivative(state + dt * k3, a3, model, passes)
-    return state + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4), a4
+    return state + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4), a4, k1
 
 
 def _transfer_pass(state, transfer, model):
@@ -335,20 +341,55 @@ def _initial_transfer(state, model, transfer_pass=_transfer_pass):
     return jax.lax.fori_loop(0, INITIAL_TRANSFER_PASSES + 1, one_pass, jnp.zeros((*state.shape[:-1], 2)))
 
 
+def _rest_margin(state, settings: Settings):
+    """``max(V / V_stop, |r| / r_stop) - 1``: negative where both stop criteria hold."""
+    speed = jnp.sqrt(state[3] ** 2 + state[4] ** 2 + 1e-12)
+    return jnp.maximum(speed / settings.stop_speed, jnp.abs(state[5]) / settings.stop_yaw_rate) - 1.0
+
+
 def _at_rest(state, settings: Settings):
     speed_squared = state[3] ** 2 + state[4] ** 2
     return (speed_squared < settings.stop_speed**2) & (jnp.abs(state[5]) < settings.stop_yaw_rate)
 
 
-def _completed(state, transfer, model, passes):
+def _located(previous, previous_rate, state, rate, settings: Settings):
+    """The state where the stop criteria are first met within the last step, and that step's fraction.
+
+    The criteria's margin g (:func:`_rest_margin`) is positive at the step's start and negative at its
+    end; its zero is taken on the line between them, ``s = g_0 / (g_0 - g_1)``, and the state there on
+    the cubic Hermite interpolant of the step (the states and derivatives at both ends):
+
+        x(s) = h00 x_0 + h10 dt f_0 + h01 x_1 + h11 dt f_1,
+        h00 = 2s^3 - 3s^2 + 1, h10 = s^3 - 2s^2 + s, h01 = -2s^3 + 3s^2, h11 = s^3 - s^2.
+
+    The derivative there is the line between ``f_0`` and ``f_1``. Where the criteria move from one
+    step to the next the located state is the same from both (s = 1 of one step, s = 0 of the next),
+    so the rest state has no jump of a step's travel. A run that follows another's steps
+    (:func:`rest_states_following`) may have g_1 slightly positive; its s then lies a little past 1,
+    on the same smooth interpolant. A run at rest from the start has g_0 < 0 and keeps its state.
+    """
+    g0, g1 = _rest_margin(previous, settings), _rest_margin(state, settings)
+    crossing = g0 > 0.0
+    s = jnp.where(crossing, g0 / jnp.where(crossing, g0 - g1, 1.0), 1.0)
+    s = jnp.clip(s, -1.0, 2.0)
+    s2, s3 = s * s, s * s * s
+    dt = settings.dt
+    located = (
+        (2 * s3 - 3 * s2 + 1) * previous
+        + (s3 - 2 * s2 + s) * dt * previous_rate
+        + (3 * s2 - 2 * s3) * state
+        + (s3 - s2) * dt * rate
+    )
+    return located, (1.0 - s) * previous_rate + s * rate, s
+
+
+def _completed(state, rate, model):
     """Add the small distance and rotation still to go at the stop, at the current deceleration.
 
     At the stop criteria the vehicle still moves at up to ``stop_speed``; under a constant
-    deceleration a it travels V|V| / (2a) further (and turns r|r| / (2 alpha)). Adding this makes the
-    rest state continuous in the step at which the criteria are met (so finite differences and the
-    time-step study see no jumps of V dt) and removes most of the threshold's bias.
+    deceleration a it travels V|V| / (2a) further (and turns r|r| / (2 alpha)). Adding this removes
+    most of the threshold's bias.
     """
-    rate, _ = _derivative(state, transfer, model, passes)
     speed = jnp.sqrt(state[3] ** 2 + state[4] ** 2 + 1e-12)
     decel = -(rate[3] * state[3] + rate[4] * state[4]) / speed
     decel = jnp.maximum(decel, 0.1 * model.scene.gravity)
@@ -371,10 +412,14 @@ class _Carry(NamedTuple):
     transfer: Array
     steps: Array
     stopped: Array
+    previous: Array
+    """The state at the start of the last step taken."""
+    previous_rate: Array
+    """Its derivative."""
 
 
 def _carry_at(state: Array, transfer: Array, settings: Settings) -> _Carry:
-    return _Carry(state, transfer, jnp.asarray(0), _at_rest(state, settings))
+    return _Carry(state, transfer, jnp.asarray(0), _at_rest(state, settings), state, jnp.zeros_like(state))
 
 
 def _start(initial: PlanarState, model: _Model, settings: Settings) -> _Carry:
@@ -385,20 +430,32 @@ def _start(initial: PlanarState, model: _Model, settings: Settings) -> _Carry:
 def _advance(carry: _Carry, model: _Model, settings: Settings) -> _Carry:
     """One step, or none once the vehicle is at rest or the time limit is reached."""
     moving = ~carry.stopped & (carry.steps < settings.max_steps)
-    state, transfer = _rk4_step(
+    state, transfer, rate = _rk4_step(
         carry.state, carry.transfer, settings.dt, model, settings.load_transfer_passes
     )
-    state = jnp.where(moving, state, carry.state)
-    transfer = jnp.where(moving, transfer, carry.transfer)
     steps = carry.steps + moving.astype(carry.steps.dtype)
     stopped = carry.stopped | (moving & _at_rest(state, settings))
-    return _Carry(state, transfer, steps, stopped)
+    return _Carry(
+        jnp.where(moving, state, carry.state),
+        jnp.where(moving, transfer, carry.transfer),
+        steps,
+        stopped,
+        jnp.where(moving, carry.state, carry.previous),
+        jnp.where(moving, rate, carry.previous_rate),
+    )
 
 
 def _finish(carry: _Carry, model: _Model, settings: Settings) -> Rest:
-    done = _completed(carry.state, carry.transfer, model, settings.load_transfer_passes)
-    final = jnp.where(carry.stopped, done, carry.state)
-    return Rest(PlanarState.from_array(final), carry.steps * settings.dt, carry.stopped)
+    """The rest state: located within the last step (``settings.locate_stop``) and completed."""
+    state = carry.state
+    rate, _ = _derivative(state, carry.transfer, model, settings.load_transfer_passes)
+    time = carry.steps * settings.dt
+    if settings.locate_stop:
+        state, rate, fraction = _located(carry.previous, carry.previous_rate, state, rate, settings)
+        time = time - (1.0 - fraction) * settings.dt
+    final = jnp.where(carry.stopped, _completed(state, rate, model), carry.state)
+    time = jnp.where(carry.stopped, time, carry.steps * settings.dt)
+    return Rest(PlanarState.from_array(final), time, carry.stopped)
 
 
 def rest_state(
