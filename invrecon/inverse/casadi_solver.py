@@ -9,8 +9,8 @@ point, so that the objective and the gradient at one point cost one evaluation. 
 Hessian is the Gauss-Newton ``J^T J`` from the same evaluation (a third callback, the gradient's
 Jacobian): no second derivatives through the trajectory, and IPOPT's steps are then
 Levenberg-Marquardt's model steps. A limited-memory (L-BFGS) Hessian needs 70 iterations on the
-intersection case and stalls, from the crash3 start, in a shallow neighbouring minimum whose kinks (the
-trajectories' fixed steps) its line search cannot pass.
+intersection case and stalled, from the crash3 start, in a shallow neighbouring minimum whose kinks (the
+trajectories' fixed steps, with the stop at the end of a step) its line search could not pass.
 
 As in :func:`invrecon.inverse.solvers.least_squares`, the search runs on the scaled unknowns
 ``z = theta / scale`` (one unit = the unknown's typical uncertainty), inside the scaled bounds.

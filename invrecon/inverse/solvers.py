@@ -84,11 +84,11 @@ GRADIENT_TOLERANCE = 1e-5
 STATIONARY_EDM = 1e-2
 """A point is near a stationary point when its EDM (:data:`EDM_TOLERANCE`) is below this times
 ``1 + objective``: a full Gauss-Newton step would lower the objective by less than that. The
-trajectories' fixed time step leaves steps and bumps in the objective, and they grow with the
-residuals (a jump ``d`` of each weighted residual moves the objective by about ``|r| d``): about
-1e-3 where the model fits the evidence, up to 0.08 where the residuals are 3 to 4 sd
-(docs/inverse.md). There the smooth model of the objective that the Jacobian gives does not hold
-beyond that scale, and a search that follows it stalls on a step of the objective. Only near a
+objective has bumps at small scales (smooth waves of about a tenth of an sd, docs/trajectory.md), and
+they grow with the residuals (a jump ``d`` of each weighted residual moves the objective by about
+``|r| d``): about 1e-3 where the model fits the evidence, up to 0.08 where the residuals are 3 to 4
+sd (docs/inverse.md). There the smooth model of the objective that the Jacobian gives does not hold
+beyond that scale, and a search that follows it stalls on a bump of the objective. Only near a
 stationary point do a stalled cost, a vanishing step or a streak of rejected steps count as
 convergence; the unknowns are then within about sqrt(2 EDM) standard deviations (0.14 for an
 objective near 0) of the optimum of the local quadratic model."""
@@ -115,10 +115,10 @@ EDM_TOLERANCE = 1e-4
 the objective a full Gauss-Newton step predicts), is below this times ``1 + objective``. MINUIT's
 MIGRAD criterion EDM < 0.002 * tolerance * UP with its default tolerance 0.1 and UP = 0.5 for a
 negative log posterior: the unknowns are then within about sqrt(2 EDM) = 0.014 standard deviations
-of the optimum. The trajectories' fixed steps make the objective slightly rough at that scale, where
-the other criteria would go on chasing improvements of 1e-3 in the objective; the steps grow with
-the residuals (:data:`STATIONARY_EDM`), hence the factor: at an objective of 3, jumps of 3e-4 stop
-searches at an EDM of 1.5e-4 to 3.5e-4 (the coverage study, docs/inverse.md)."""
+of the optimum. The objective is slightly rough at that scale, where the other criteria would go on
+chasing improvements of 1e-3 in the objective; the roughness grows with the residuals
+(:data:`STATIONARY_EDM`), hence the factor: at an objective of 3, jumps of 3e-4 (with the stop at the
+end of a step) stopped searches at an EDM of 1.5e-4 to 3.5e-4 (the coverage study, docs/inverse.md)."""
 
 
 class LeastSquaresResult(NamedTuple):

@@ -353,7 +353,8 @@ def _at_rest(state, settings: Settings):
 
 
 def _located(previous, previous_rate, state, rate, settings: Settings):
-    """The state where the stop criteria are first met within the last step, and that step's fraction.
+    """The state where the stop criteria are first met within the last step, its derivative, and the
+    fraction of the step at which they are met.
 
     The criteria's margin g (:func:`_rest_margin`) is positive at the step's start and negative at its
     end; its zero is taken on the line between them, ``s = g_0 / (g_0 - g_1)``, and the state there on
@@ -549,7 +550,8 @@ def rest_states_following(
     """Runs to rest that all take the steps of the first one (leading axis: the runs).
 
     Every run steps while the first one moves and stops when it stops (its stop criteria, or the
-    time limit); each then adds its own remaining distance (:func:`_completed`). With a single run
+    time limit); each then locates its own stop within that last step (:func:`_located`, where
+    ``settings.locate_stop``) and adds its own remaining distance (:func:`_completed`). With a single run
     this is :func:`rest_state_forward`. Runs whose inputs differ from the first one's by ``h``
     differ in their rest states by ``h`` times the derivative that forward mode gives (which also
     holds the number of steps), so differences of such runs are a Jacobian without the kinks of
@@ -562,8 +564,8 @@ def rest_states_following(
 
     Returns
     -------
-    :class:`Rest` of each run (leading axis of runs); every run's ``time`` and ``stopped`` are the
-    first run's.
+    :class:`Rest` of each run (leading axis of runs); every run's ``stopped`` is the first run's, and
+    its ``time`` the first run's last step with its own located fraction of it.
     """
     return _grouped_along(0, (vehicles, wheels, scenes, initials), settings)
 
