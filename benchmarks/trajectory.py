@@ -47,6 +47,7 @@ from invrecon.models.trajectory import (
     rest_state,
     rest_state_forward,
     separation_state,
+    steps_taken,
 )
 from invrecon.units import FOOT, to_si
 from invrecon.workflows.inputs import initial_state, scene_from_case, vehicle_model, wheel_conditions
@@ -230,7 +231,7 @@ def main() -> None:
     rows.append(("compile + first run (rest_state_forward)", f"{compile_fast:.2f} s"))
     rows.append(("one spin-out, rest_state_forward (while loop)", f"{one_fast * 1e3:.3f} ms"))
     rows.append(("one spin-out, rest_state (differentiable)", f"{one_diff * 1e3:.3f} ms"))
-    steps = round(float(rest.time) / settings.dt)
+    steps = steps_taken(float(rest.time), settings.dt)
     rows.append(("steps to rest at the default dt", f"{steps} x {settings.dt * 1e3:g} ms"))
 
     base_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024

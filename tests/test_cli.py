@@ -35,6 +35,28 @@ def test_simulate_dt_override_and_plot(tmp_path):
     assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_the_case_file_chooses_where_the_stop_is_taken(tmp_path):
+    """By default the rest is located within the step that meets the stop criteria, so the time to
+    rest is not a whole number of steps; ``stop = "end_of_step"`` takes EDSMAC4's step end. A value
+    outside the two is an error naming the key."""
+    rests = {}
+    for stop in ("located", "end_of_step"):
+        path = tmp_path / f"{stop}.toml"
+        path.write_text(ACCORD.read_text().replace("[simulation]\n", f'[simulation]\nstop = "{stop}"\n'))
+        result = runner.invoke(app, ["simulate", str(path), "--json"])
+        assert result.exit_code == 0, result.output
+        rests[stop] = json.loads(result.stdout)["vehicles"]["accord"]["rest"]
+    steps = rests["end_of_step"]["time_s"] / 0.01
+    assert steps == round(steps)
+    assert round(steps) - 1 < rests["located"]["time_s"] / 0.01 < round(steps)
+    assert abs(rests["located"]["x_m"] - rests["end_of_step"]["x_m"]) < 1e-3
+    path = tmp_path / "bad.toml"
+    path.write_text(ACCORD.read_text().replace("[simulation]\n", '[simulation]\nstop = "interpolated"\n'))
+    result = runner.invoke(app, ["simulate", str(path), "--json"])
+    assert result.exit_code == 2
+    assert "simulation.stop" in result.stderr
+
+
 def test_simulate_table_for_people():
     result = runner.invoke(app, ["simulate", str(ACCORD)])
     assert result.exit_code == 0

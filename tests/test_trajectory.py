@@ -20,6 +20,7 @@ from invrecon.models.trajectory import (
     rest_states_following,
     rest_states_following_groups,
     separation_state,
+    steps_taken,
     trajectory,
 )
 from invrecon.units import FOOT, STANDARD_GRAVITY
@@ -116,7 +117,7 @@ def test_the_located_stop_has_no_jump_where_the_stop_moves_a_step(accord):
         rest = run(batch(vehicle), batch(wheels), batch(scene), initials, settings=settings)
         assert bool(np.all(np.asarray(rest.stopped)))
         times = np.asarray(rest.time)
-        assert len(np.unique(np.ceil(times / 0.01 - 1e-6))) >= 2  # the stop moves a step
+        assert len({steps_taken(time, 0.01) for time in times}) >= 2  # the stop moves a step
         second = np.abs(np.diff(np.asarray(rest.state.as_array())[:, :3], 2, axis=0))
         jumps[locate] = second.max(axis=0) / np.median(second, axis=0)
         time_jumps[locate] = np.abs(np.diff(times)).max()
@@ -133,7 +134,7 @@ def test_time_limit_is_reported(accord):
 def test_history_ends_at_the_rest_state(accord):
     history = jax.jit(trajectory, static_argnames="settings")(*accord, settings=Settings())
     rest = rest_jit(*accord, settings=Settings())
-    steps = round(float(history.rest.time) / 0.01)
+    steps = steps_taken(float(history.rest.time), 0.01)
     assert float(history.rest.time) == pytest.approx(float(rest.time))
     np.testing.assert_allclose(history.states[0], accord[3].as_array())
     # The rest state adds the last few millimetres at the stop deceleration to the held state.
@@ -189,7 +190,7 @@ def test_following_runs_take_the_first_runs_steps(accord):
         following.state.as_array()[0], alone[0].state.as_array(), rtol=1e-12, atol=1e-12
     )
     assert float(following.time[0]) == float(alone[0].time)
-    last_step = np.ceil(float(alone[0].time) / 0.01 - 1e-6) * 0.01
+    last_step = steps_taken(float(alone[0].time), 0.01) * 0.01
     assert np.all(np.abs(np.asarray(following.time) - last_step) <= 0.01 + 1e-9)
     assert bool(np.all(np.asarray(following.stopped)))
     assert float(alone[1].time) > float(alone[0].time) > float(alone[2].time)

@@ -3,7 +3,7 @@ and the integration settings of the spin-out."""
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
 
@@ -56,6 +56,9 @@ class SimulationSpec(Strict):
     max_time: _MaxTime = 12.0
     stop_speed: _StopSpeed = 0.25 * MPH
     stop_yaw_rate: _StopYawRate = 5.0 * DEGREE
+    stop: Literal["located", "end_of_step"] = "located"
+    """Where the rest is taken: located within the step that meets the stop criteria, or at its end
+    (EDSMAC4's test); docs/trajectory.md."""
 
     @model_validator(mode="after")
     def _bounded_steps(self) -> SimulationSpec:

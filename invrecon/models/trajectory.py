@@ -408,6 +408,11 @@ class Rest(NamedTuple):
     stopped: Array
 
 
+def steps_taken(time: float, dt: float) -> int:
+    """The Runge-Kutta steps a run took to reach ``time`` [s]: its stop lies within the last one."""
+    return math.ceil(round(time / dt, 6))
+
+
 class _Carry(NamedTuple):
     state: Array
     transfer: Array

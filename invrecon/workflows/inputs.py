@@ -92,6 +92,7 @@ def settings_from_case(case: Case, dt: float | None = None) -> Settings:
         max_time=case.simulation.max_time,
         stop_speed=case.simulation.stop_speed,
         stop_yaw_rate=case.simulation.stop_yaw_rate,
+        locate_stop=case.simulation.stop == "located",
     )
 
 

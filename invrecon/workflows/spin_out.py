@@ -11,7 +11,7 @@ import numpy as np
 
 from invrecon.case import Case, VehicleSpec
 from invrecon.models.spin import Spin2Separation, spin2_separation
-from invrecon.models.trajectory import Rest, rest_state, trajectory
+from invrecon.models.trajectory import Rest, rest_state, steps_taken, trajectory
 from invrecon.vehicle import Vehicle
 from invrecon.workflows.inputs import (
     initial_state,
@@ -54,7 +54,7 @@ def simulate_vehicle(
     if history:
         result = _history(*args, settings=settings)
         rest: Rest = result.rest
-        steps = round(float(rest.time) / settings.dt)
+        steps = steps_taken(float(rest.time), settings.dt)
         states = np.asarray(result.states[: steps + 1])
     else:
         rest = _rest(*args, settings=settings)
