@@ -4,6 +4,7 @@ import json
 import math
 import tomllib
 
+import pytest
 from typer.testing import CliRunner
 
 from invrecon.cli import app
@@ -46,9 +47,9 @@ def test_the_case_file_chooses_where_the_stop_is_taken(tmp_path):
         result = runner.invoke(app, ["simulate", str(path), "--json"])
         assert result.exit_code == 0, result.output
         rests[stop] = json.loads(result.stdout)["vehicles"]["accord"]["rest"]
-    steps = rests["end_of_step"]["time_s"] / 0.01
-    assert steps == round(steps)
-    assert round(steps) - 1 < rests["located"]["time_s"] / 0.01 < round(steps)
+    steps = round(rests["end_of_step"]["time_s"] / 0.01)
+    assert rests["end_of_step"]["time_s"] / 0.01 == pytest.approx(steps, abs=1e-6)
+    assert steps - 1 < rests["located"]["time_s"] / 0.01 < steps
     assert abs(rests["located"]["x_m"] - rests["end_of_step"]["x_m"]) < 1e-3
     path = tmp_path / "bad.toml"
     path.write_text(ACCORD.read_text().replace("[simulation]\n", '[simulation]\nstop = "interpolated"\n'))
