@@ -348,8 +348,8 @@ def _rest_margin(state, settings: Settings):
 
 
 def _at_rest(state, settings: Settings):
-    speed_squared = state[3] ** 2 + state[4] ** 2
-    return (speed_squared < settings.stop_speed**2) & (jnp.abs(state[5]) < settings.stop_yaw_rate)
+    """Both stop criteria hold (the margin that :func:`_located` interpolates is negative)."""
+    return _rest_margin(state, settings) < 0.0
 
 
 def _located(previous, previous_rate, state, rate, settings: Settings):
