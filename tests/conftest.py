@@ -8,16 +8,22 @@ import tempfile
 import tomllib
 from pathlib import Path
 
+import jax
 import numpy as np
 import pytest
 
 from invrecon.case import load_case, parse_case
 from invrecon.config import compilation_cache_environment, enable_compilation_cache, enable_float64
 from invrecon.inverse import build_problem
-from invrecon.inverse.problem import predict
+from invrecon.inverse.problem import predict, residuals
 from invrecon.workflows.inputs import initial_state, scene_from_case, vehicle_model, wheel_conditions
 
 enable_float64()
+
+predict_jit = jax.jit(predict, static_argnums=0)
+residuals_jit = jax.jit(residuals, static_argnums=0)
+"""``predict`` and ``residuals`` compiled once per structure: run eagerly, every operation outside the
+spin-outs' loop is compiled on its own, which costs seconds at each first call."""
 
 SESSION_CACHE_VARIABLE = "INVRECON_TEST_SESSION_CACHE"
 """Where the session's compilation cache is: made empty by the first process of the session (the
@@ -102,7 +108,7 @@ def linear_case() -> dict:
     for vehicle in solve["vehicles"]:
         vehicle["separation"] = {"velocity": [0.0, 0.0], "velocity_sd": "1 m/s"}
     problem = build_problem(parse_case(copy.deepcopy(d), "linear"))
-    velocity = np.asarray(predict(problem.structure, problem.known, problem.truth()).impact.post_velocity)
+    velocity = np.asarray(predict_jit(problem.structure, problem.known, problem.truth()).impact.post_velocity)
     for i, vehicle in enumerate(solve["vehicles"]):
         vehicle["separation"]["velocity"] = [
             float(velocity[i, 0]) + 0.3 * (-1) ** i,

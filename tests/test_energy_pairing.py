@@ -23,10 +23,10 @@ import pytest
 from invrecon.batch.synthetic import crush_scale
 from invrecon.case import parse_case
 from invrecon.inverse import build_problem, solve_problem
-from invrecon.inverse.problem import approach_energy, predict, residuals
+from invrecon.inverse.problem import approach_energy
 from invrecon.units import FOOT
 
-from .conftest import without_spin_out
+from .conftest import predict_jit, residuals_jit, without_spin_out
 
 CASE = Path(__file__).resolve().parents[1] / "cases" / "intersection_honda_crownvic.toml"
 RESTITUTION = 0.3
@@ -56,7 +56,7 @@ def _pairing_case() -> tuple[dict, object]:
     for solve_vehicle in data["solve"]["vehicles"]:
         solve_vehicle["separation"] = {"travel_direction": 0.0}
     problem = build_problem(parse_case(copy.deepcopy(data), "pairing"))
-    truth = predict(problem.structure, problem.known, problem.truth())
+    truth = predict_jit(problem.structure, problem.known, problem.truth())
     energy = float(approach_energy(truth.impact, RESTITUTION))
     velocity = np.asarray(truth.impact.post_velocity)
     for i, (vehicle, solve_vehicle) in enumerate(
@@ -93,7 +93,7 @@ def test_the_profiles_carry_the_approach_periods_normal_work(pairing):
     r = dict(
         zip(
             problem.residual_names(),
-            np.asarray(residuals(problem.structure, problem.known, e, problem.truth())),
+            np.asarray(residuals_jit(problem.structure, problem.known, e, problem.truth())),
             strict=True,
         )
     )

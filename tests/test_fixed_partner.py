@@ -30,6 +30,7 @@ from invrecon.cli import app
 from invrecon.config import enable_float64
 from invrecon.inverse import build_problem, solve_problem
 from invrecon.inverse.crash3 import crash3_estimate
+from invrecon.inverse.export_cache import exported_call
 from invrecon.inverse.problem import approach_energy
 from invrecon.inverse.result import _at_optimum
 from invrecon.models.crush import barrier_delta_v
@@ -41,6 +42,8 @@ from invrecon.models.impact import (
     validate_planar_impact,
 )
 from invrecon.units import KILOMETRE_PER_HOUR
+
+from .conftest import residuals_jit
 
 enable_float64()
 
@@ -464,7 +467,8 @@ def test_the_solve_refuses_a_plot_against_a_fixed_object(tmp_path):
 def at_truth(problem):
     """The prediction and the weighted residuals at the truth, through the solve's own compiled
     function (one compilation for the module: every problem here has the same structure)."""
-    _, _, prediction, r, _ = _at_optimum(problem.structure, problem.known, problem.evidence, problem.truth())
+    args = (problem.known, problem.evidence, problem.truth())
+    _, _, prediction, r, _ = exported_call(_at_optimum, (problem.structure,), *args)
     return prediction, dict(zip(problem.residual_names(), np.asarray(r), strict=True))
 
 
@@ -544,6 +548,8 @@ def test_the_object_may_be_either_entry_of_the_impact():
     data["impact"]["crush_plane_angle"] = "0 deg"  # n still points from entry 2 into entry 1
     first = build_problem(parse_case(data, "pole first"))
     assert first.structure.fixed_partner == 0 and first.moving == ((1, "accord"),)
-    _, swapped = at_truth(first)
+    # The swapped structure's residuals alone (its own program, smaller than the solve's Jacobian).
+    r = residuals_jit(first.structure, first.known, first.evidence, first.truth())
+    swapped = dict(zip(first.residual_names(), np.asarray(r), strict=True))
     _, plain = at_truth(build_problem(parse_case(pole_data(), "pole")))
     assert {k: swapped[k] for k in plain} == pytest.approx(plain, abs=1e-12)

@@ -18,8 +18,9 @@ from typer.testing import CliRunner
 from invrecon.case import CaseError, SeparationSpec, load_case, parse_case
 from invrecon.cli import app
 from invrecon.data.priors import friction_prior, yaw_inertia_prior
-from invrecon.inverse import build_problem, crash3_estimate, predict, residuals, solve_problem
+from invrecon.inverse import build_problem, crash3_estimate, solve_problem
 from invrecon.inverse.crash3 import turn_variants
+from invrecon.inverse.export_cache import exported_call
 from invrecon.inverse.problem import approach_energy, residual_count
 from invrecon.inverse.result import _at_optimum, _screened_starts, laplace_covariance
 from invrecon.inverse.solvers import (
@@ -31,7 +32,7 @@ from invrecon.inverse.solvers import (
 from invrecon.units import FOOT, POUND_FORCE, to_si
 from invrecon.workflows.spin_out import simulate_vehicle
 
-from .conftest import CASES
+from .conftest import CASES, predict_jit, residuals_jit
 
 INTERSECTION = CASES / "intersection_honda_crownvic.toml"
 TRUE_SPEED = to_si("73.363 ft/s", "speed")
@@ -58,7 +59,7 @@ def _data(case):
 
 def test_rest_evidence_is_invrecons_forward_simulation(problem):
     # The file's rest positions are the forward chain at the truth, rounded to 0.01 ft and 0.01 deg.
-    prediction = predict(problem.structure, problem.known, problem.truth())
+    prediction = predict_jit(problem.structure, problem.known, problem.truth())
     assert bool(np.all(np.asarray(prediction.stopped)))
     measured = np.asarray(problem.evidence.rest)
     difference = np.asarray(prediction.rest) - measured
@@ -67,7 +68,7 @@ def test_rest_evidence_is_invrecons_forward_simulation(problem):
 
 
 def test_crush_profiles_carry_the_worksheets_normal_work_to_maximum_crush(problem):
-    prediction = predict(problem.structure, problem.known, problem.truth())
+    prediction = predict_jit(problem.structure, problem.known, problem.truth())
     normal = float(prediction.impact.energy_loss_normal)
     # SEED_VALUES section 2: normal (crush) loss 59,382.3 ft*lb; the profiles (to 0.01 in) carry that
     # over 1 - e^2 (docs/inverse.md, the crush energy evidence).
@@ -79,16 +80,16 @@ def test_crush_profiles_carry_the_worksheets_normal_work_to_maximum_crush(proble
 
 def test_heading_residual_is_modulo_360_and_smooth(problem):
     theta = problem.truth()
-    base = residuals(problem.structure, problem.known, problem.evidence, theta)
+    base = residuals_jit(problem.structure, problem.known, problem.evidence, theta)
     turned = jax.tree_util.tree_map(lambda a: a, problem.evidence)
     turned = type(turned)(**{**turned.__dict__, "rest": turned.rest.at[:, 2].add(2.0 * math.pi)})
-    shifted = residuals(problem.structure, problem.known, turned, theta)
+    shifted = residuals_jit(problem.structure, problem.known, turned, theta)
     # A whole turn flips the sign of 2 sin(d/2) but not its square: the objective is unchanged.
     assert float(jnp.sum(shifted**2)) == pytest.approx(float(jnp.sum(base**2)), rel=1e-9, abs=1e-12)
     offset = type(turned)(
         **{**turned.__dict__, "rest": problem.evidence.rest.at[0, 2].add(math.radians(2.0))}
     )
-    r = residuals(problem.structure, problem.known, offset, theta)
+    r = residuals_jit(problem.structure, problem.known, offset, theta)
     sd = float(problem.evidence.rest_sd[0, 2])
     # Near zero the residual is the heading difference over its sd (here 2 deg at sd 2 deg).
     assert float(r[2] - base[2]) == pytest.approx(-math.radians(2.0) / sd, rel=1e-2)
@@ -104,17 +105,19 @@ def test_noise_free_round_trip_recovers_the_true_speeds(solved):
 
 def test_the_searchs_difference_jacobian_is_forward_modes(solved, problem):
     # The search differences runs that take the steps of the run at the point (forward mode holds
-    # them too); the intervals use forward mode's Jacobian at the optimum (_at_optimum, compiled by
-    # the solve). Off the optimum as well: 3 % faster on both cars.
+    # them too); the intervals use forward mode's Jacobian at the optimum (_at_optimum, the program
+    # the solve compiled). Off the optimum as well: 3 % faster on both cars.
     scale, hi = problem.scale, problem.upper / problem.scale
     differences = jax.jit(
         lambda z: difference_jacobian(problem.structure, problem.known, problem.evidence, z, scale, hi)
     )
     for theta in (solved.theta, solved.theta * np.where(np.arange(len(solved.theta)) < 2, 1.03, 1.0)):
         theta = jnp.asarray(theta)
-        _, _, _, r, exact = _at_optimum(problem.structure, problem.known, problem.evidence, theta)
+        _, _, _, r, exact = exported_call(
+            _at_optimum, (problem.structure,), problem.known, problem.evidence, theta
+        )
         np.testing.assert_allclose(
-            r, residuals(problem.structure, problem.known, problem.evidence, theta), atol=1e-10
+            r, residuals_jit(problem.structure, problem.known, problem.evidence, theta), atol=1e-10
         )
         # The search sizes its state by the count, without tracing the chain.
         assert r.shape == (residual_count(len(theta)),) == (len(problem.residual_names()),)

@@ -15,11 +15,10 @@ from invrecon.case import parse_case
 from invrecon.case.loader import CaseError
 from invrecon.inverse import build_problem, solve_problem
 from invrecon.inverse.crash3 import crash3_estimate
-from invrecon.inverse.problem import predict, residuals
 from invrecon.inverse.result import Z95, Estimate, skid_start_speed
 from invrecon.units import FOOT, MPH, STANDARD_GRAVITY
 
-from .conftest import without_spin_out
+from .conftest import predict_jit, residuals_jit, without_spin_out
 
 CASE = Path(__file__).resolve().parents[1] / "cases" / "intersection_honda_crownvic.toml"
 TRUE_SPEED = 73.363 * FOOT
@@ -33,7 +32,7 @@ def data() -> dict:
 @pytest.fixture(scope="module")
 def truth(data):
     problem = build_problem(parse_case(copy.deepcopy(data), "truth"))
-    return predict(problem.structure, problem.known, problem.truth())
+    return predict_jit(problem.structure, problem.known, problem.truth())
 
 
 def _without_spin_out(data: dict) -> dict:
@@ -47,7 +46,7 @@ def _without_spin_out(data: dict) -> dict:
 
 def _residual(problem, name: str, theta=None) -> float:
     theta = problem.truth() if theta is None else theta
-    r = residuals(problem.structure, problem.known, problem.evidence, theta)
+    r = residuals_jit(problem.structure, problem.known, problem.evidence, theta)
     return float(dict(zip(problem.residual_names(), np.asarray(r), strict=True))[name])
 
 
