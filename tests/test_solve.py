@@ -18,7 +18,7 @@ from typer.testing import CliRunner
 from invrecon.case import CaseError, SeparationSpec, load_case, parse_case
 from invrecon.cli import app
 from invrecon.data.priors import friction_prior, yaw_inertia_prior
-from invrecon.inverse import build_problem, crash3_estimate, solve_problem
+from invrecon.inverse import build_problem, crash3, crash3_estimate, solve_problem
 from invrecon.inverse.crash3 import turn_variants
 from invrecon.inverse.export_cache import exported_call
 from invrecon.inverse.problem import approach_energy, residual_count
@@ -29,6 +29,7 @@ from invrecon.inverse.solvers import (
     objective_batch,
     start_objectives,
 )
+from invrecon.models.trajectory import PlanarState, rest_states
 from invrecon.units import FOOT, POUND_FORCE, to_si
 from invrecon.workflows.spin_out import simulate_vehicle
 
@@ -191,6 +192,39 @@ def test_trajectory_option_separation_reaches_the_measured_rest(problem):
         assert abs(run.rest_heading - spec.rest.heading) < 0.1 * spec.rest.heading_sd + 1e-6, vid
     # SPIN2 alone is further off; the option moved the velocities.
     assert not np.allclose(estimate.spin2_velocity, estimate.separation_velocity, rtol=1e-3)
+
+
+def test_an_option_that_does_not_converge_keeps_the_closest_rest_it_reached(problem, monkeypatch):
+    # One Broyden step is too few for the intersection case: neither vehicle converges. Each keeps
+    # the velocity of its closest rest (the step, where it came closer than SPIN2's start), and the
+    # misfit there is the one recorded.
+    monkeypatch.setattr(crash3, "TRAJECTORY_ITERATIONS", 1)
+    lanes = crash3._option_lanes(
+        problem.structure, problem.known, problem.evidence, jnp.asarray(problem.start), problem.spin2
+    )
+    option = crash3._adjusted(lanes, problem.structure.settings)
+    assert not np.any(np.asarray(option.converged))
+
+    def misfit(velocity):
+        initial = PlanarState(
+            x=lanes.position[:, 0],
+            y=lanes.position[:, 1],
+            heading=lanes.heading,
+            velocity_x=velocity[:, 0],
+            velocity_y=velocity[:, 1],
+            yaw_rate=velocity[:, 2],
+        )
+        out = rest_states(lanes.vehicles, lanes.wheels, lanes.scenes, initial, problem.structure.settings)
+        rest = jnp.stack([out.state.x, out.state.y, out.state.heading], axis=-1)
+        return np.asarray((rest - lanes.rest) / lanes.sd)
+
+    kept, start = misfit(option.velocity), misfit(option.spin2)
+    np.testing.assert_allclose(kept, option.misfit, rtol=1e-9, atol=1e-9)
+    largest, largest_start = np.max(np.abs(kept), axis=1), np.max(np.abs(start), axis=1)
+    assert np.all(largest <= largest_start) and np.any(largest < 0.5 * largest_start)
+    estimate = crash3._from_option(problem, option)
+    np.testing.assert_allclose(estimate.separation_velocity, np.asarray(option.velocity)[:, :2])
+    assert "the trajectory option did not converge for accord (" in estimate.method
 
 
 def test_turn_variants_are_the_neighbouring_turn_counts(problem):

@@ -5,7 +5,8 @@ position to rest. CRASH3's trajectory simulation option (seed 001, "Trajectory S
 then adjusts those velocities until a time-history simulation of each spin-out ends at the measured
 rest: here Broyden's method on invrecon's own trajectory model, started from SPIN2 with the inverse
 of SPIN2's Jacobian as its first matrix, so that each iteration costs one simulation per vehicle.
-Where it does not converge, SPIN2's velocities are kept and the estimate says so.
+Where it does not converge, the velocities of the closest rest it reached (in its largest misfit) are
+kept, SPIN2's where no step came closer, and the estimate says so.
 
 The CRASH linear momentum solution then splits the total separation momentum along the two approach
 directions. Where those are too close to parallel (condition number above
@@ -69,7 +70,8 @@ class TrajectoryOption(NamedTuple):
     """Result of :func:`trajectory_option` (leading axis 2: the vehicles).
 
     ``spin2`` and ``velocity`` are inertial (V_X [m/s], V_Y [m/s], r [rad/s]) at separation: SPIN2's
-    and the adjusted one; ``misfit`` the simulated minus the measured rest (x, y, heading) in
+    and the adjusted one (where the option did not converge, the one of the closest rest it reached:
+    the smallest largest misfit); ``misfit`` the simulated minus the measured rest (x, y, heading) in
     standard deviations of the rest evidence, at ``velocity``.
     """
 
@@ -196,8 +198,11 @@ def _adjusted(lanes: _Lanes, settings: Settings) -> TrajectoryOption:
     def unfinished(k, g):
         return (k < TRAJECTORY_ITERATIONS) & (jnp.max(jnp.abs(g), axis=-1) > TRAJECTORY_TOLERANCE)
 
+    def largest(g):
+        return jnp.where(jnp.all(jnp.isfinite(g), axis=-1), jnp.max(jnp.abs(g), axis=-1), jnp.inf)
+
     def broyden(carry):
-        k, w, g, h, started = carry
+        k, w, g, h, started, best_w, best_g = carry
         # The first pass simulates the starts; each later one steps the lanes still unfinished. So
         # the program holds one loop of spin-outs, not one more for the starts (it compiles in less time).
         active = unfinished(k, g) | ~started
@@ -212,17 +217,35 @@ def _adjusted(lanes: _Lanes, settings: Settings) -> TrajectoryOption:
             + step[:, :, None] * dg[:, None, :] / jnp.maximum(jnp.sum(dg * dg, axis=-1), 1e-30)[:, None, None]
         )
         stepped = active & started
+        closer = active & (largest(g_next) < largest(best_g))
 
         def held(new, old, kept=stepped):
             return jnp.where(kept.reshape(-1, *(1,) * (new.ndim - 1)), new, old)
 
-        return k + stepped, held(w_next, w), held(g_next, g, active), held(h_next, h), jnp.asarray(True)
+        return (
+            k + stepped,
+            held(w_next, w),
+            held(g_next, g, active),
+            held(h_next, h),
+            jnp.asarray(True),
+            held(w_next, best_w, closer),
+            held(g_next, best_g, closer),
+        )
 
     none_yet = jnp.zeros(lanes.heading.shape[0], dtype=int)
-    k, w, g, _, _ = jax.lax.while_loop(
+    unknown = jnp.full_like(lanes.start, jnp.inf)
+    k, _, _, _, _, w, g = jax.lax.while_loop(
         lambda c: ~c[4] | jnp.any(unfinished(c[0], c[2])),
         broyden,
-        (none_yet, lanes.start, jnp.zeros_like(lanes.start), lanes.inverse, jnp.asarray(False)),
+        (
+            none_yet,
+            lanes.start,
+            jnp.zeros_like(lanes.start),
+            lanes.inverse,
+            jnp.asarray(False),
+            lanes.start,
+            unknown,
+        ),
     )
     converged = jnp.all(jnp.isfinite(g), axis=-1) & (jnp.max(jnp.abs(g), axis=-1) <= TRAJECTORY_TOLERANCE)
     return TrajectoryOption(lanes.start, w, g, k, converged)
@@ -241,8 +264,9 @@ def _with_fixed_partner(structure: Structure, option: TrajectoryOption) -> Traje
 class Crash3Estimate:
     """The first estimate (SI): impact speeds, separation velocities, delta-V, the branch used.
 
-    ``separation_velocity`` and ``separation_yaw_rate`` are the trajectory option's where it
-    converged (``trajectory_converged``), else SPIN2's (``spin2_velocity``, ``spin2_yaw_rate``).
+    ``separation_velocity`` and ``separation_yaw_rate`` are the trajectory option's: where it did not
+    converge (``trajectory_converged``), those of the closest rest it reached, which may be SPIN2's
+    (``spin2_velocity``, ``spin2_yaw_rate``).
     ``condition_number`` is that of the approach directions (the momentum split), None against a
     fixed partner (no momentum split).
     """
@@ -330,16 +354,21 @@ def _options(problems: list[Problem]) -> list[TrajectoryOption]:
 
 
 def _from_option(problem: Problem, option: TrajectoryOption) -> Crash3Estimate:
-    """The estimate from the trajectory option's velocities where it converged, else SPIN2's."""
+    """The estimate from the trajectory option's velocities: where it did not converge, those of the
+    closest rest it reached (SPIN2's where no step came closer)."""
     converged = np.asarray(option.converged)
-    refined = np.where(converged[:, None], np.asarray(option.velocity), np.asarray(option.spin2))
+    refined = np.asarray(option.velocity)
     velocities, yaw_rates = refined[:, :2], refined[:, 2]
     speeds, delta, split = _momentum_split(problem, velocities)
     if converged.all():
         method = f"SPIN2 + trajectory option + {split}"
     else:
-        missed = ", ".join(vid for i, vid in problem.moving if not converged[i])
-        method = f"SPIN2 + {split} (the trajectory option did not converge for {missed})"
+        misfit = np.max(np.abs(np.asarray(option.misfit)), axis=-1)
+        missed = ", ".join(f"{vid} ({misfit[i]:.3g} sd)" for i, vid in problem.moving if not converged[i])
+        method = (
+            f"SPIN2 + trajectory option + {split} (the trajectory option did not converge for {missed}: "
+            "the closest rest it reached)"
+        )
     spin2, iterations = np.asarray(option.spin2), np.asarray(option.iterations)
     return _estimate(problem, speeds, velocities, yaw_rates, spin2, converged, iterations, delta, method)
 

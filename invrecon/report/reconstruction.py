@@ -593,10 +593,11 @@ def _crash3_rows(problem: Problem, result: Result, units: UnitSystem) -> list[Ro
             )
         )
         spin2 = float(np.hypot(*estimate.spin2_velocity[i]))
+        iterations = int(estimate.trajectory_iterations[i])
         note = f"SPIN2 {units.text('speed', spin2)}; trajectory option " + (
-            f"converged in {int(estimate.trajectory_iterations[i])} iterations"
+            f"converged in {iterations} iterations"
             if bool(estimate.trajectory_converged[i])
-            else "did not converge: SPIN2 kept"
+            else f"did not converge in {iterations} iterations: its closest rest kept"
         )
         separation = full.separation.speed.value if full.separation is not None else None
         rows.append(
