@@ -199,12 +199,14 @@ def test_an_option_that_does_not_converge_keeps_the_closest_rest_it_reached(prob
     # the velocity of its closest rest (the step, where it came closer than SPIN2's start), and the
     # misfit there is the one recorded.
     monkeypatch.setattr(crash3, "TRAJECTORY_ITERATIONS", 1)
-    lanes = crash3._option_lanes(
+    lanes = jax.jit(crash3._option_lanes, static_argnums=0)(
         problem.structure, problem.known, problem.evidence, jnp.asarray(problem.start), problem.spin2
     )
-    option = crash3._adjusted(lanes, problem.structure.settings)
+    # Compiled here, after the patch (traced with the patched count).
+    option = jax.jit(crash3._adjusted, static_argnums=1)(lanes, problem.structure.settings)
     assert not np.any(np.asarray(option.converged))
 
+    @jax.jit
     def misfit(velocity):
         initial = PlanarState(
             x=lanes.position[:, 0],
@@ -216,9 +218,9 @@ def test_an_option_that_does_not_converge_keeps_the_closest_rest_it_reached(prob
         )
         out = rest_states(lanes.vehicles, lanes.wheels, lanes.scenes, initial, problem.structure.settings)
         rest = jnp.stack([out.state.x, out.state.y, out.state.heading], axis=-1)
-        return np.asarray((rest - lanes.rest) / lanes.sd)
+        return (rest - lanes.rest) / lanes.sd
 
-    kept, start = misfit(option.velocity), misfit(option.spin2)
+    kept, start = np.asarray(misfit(option.velocity)), np.asarray(misfit(option.spin2))
     np.testing.assert_allclose(kept, option.misfit, rtol=1e-9, atol=1e-9)
     largest, largest_start = np.max(np.abs(kept), axis=1), np.max(np.abs(start), axis=1)
     assert np.all(largest <= largest_start) and np.any(largest < 0.5 * largest_start)
