@@ -29,7 +29,6 @@ from invrecon.inverse.solvers import (
     objective_batch,
     start_objectives,
 )
-from invrecon.models.trajectory import PlanarState, rest_states
 from invrecon.units import FOOT, POUND_FORCE, to_si
 from invrecon.workflows.spin_out import simulate_vehicle
 
@@ -206,21 +205,11 @@ def test_an_option_that_does_not_converge_keeps_the_closest_rest_it_reached(prob
     option = jax.jit(crash3._adjusted, static_argnums=1)(lanes, problem.structure.settings)
     assert not np.any(np.asarray(option.converged))
 
-    @jax.jit
-    def misfit(velocity):
-        initial = PlanarState(
-            x=lanes.position[:, 0],
-            y=lanes.position[:, 1],
-            heading=lanes.heading,
-            velocity_x=velocity[:, 0],
-            velocity_y=velocity[:, 1],
-            yaw_rate=velocity[:, 2],
-        )
-        out = rest_states(lanes.vehicles, lanes.wheels, lanes.scenes, initial, problem.structure.settings)
-        rest = jnp.stack([out.state.x, out.state.y, out.state.heading], axis=-1)
-        return (rest - lanes.rest) / lanes.sd
-
-    kept, start = np.asarray(misfit(option.velocity)), np.asarray(misfit(option.spin2))
+    # The misfit at the kept velocity, simulated again outside the loop.
+    misfit = jax.jit(crash3._rest_misfit, static_argnums=2)
+    settings = problem.structure.settings
+    kept = np.asarray(misfit(lanes, option.velocity, settings))
+    start = np.asarray(misfit(lanes, option.spin2, settings))
     np.testing.assert_allclose(kept, option.misfit, rtol=1e-9, atol=1e-9)
     largest, largest_start = np.max(np.abs(kept), axis=1), np.max(np.abs(start), axis=1)
     assert np.all(largest <= largest_start) and np.any(largest < 0.5 * largest_start)

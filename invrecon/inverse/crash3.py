@@ -179,21 +179,26 @@ def _option_lanes(
     return _Lanes(vehicles, wheels, scenes, position, heading, rest, sd, start, inverse)
 
 
+def _rest_misfit(lanes: _Lanes, velocity: Array, settings: Settings) -> Array:
+    """Each lane's simulated minus measured rest (x, y, heading) in sds, from the inertial separation
+    velocity (V_X, V_Y, r) of each lane (leading axis)."""
+    initial = PlanarState(
+        x=lanes.position[:, 0],
+        y=lanes.position[:, 1],
+        heading=lanes.heading,
+        velocity_x=velocity[:, 0],
+        velocity_y=velocity[:, 1],
+        yaw_rate=velocity[:, 2],
+    )
+    out = rest_states(lanes.vehicles, lanes.wheels, lanes.scenes, initial, settings).state
+    return (jnp.stack([out.x, out.y, out.heading], axis=-1) - lanes.rest) / lanes.sd
+
+
 def _adjusted(lanes: _Lanes, settings: Settings) -> TrajectoryOption:
     """Broyden's method on every lane at once (:func:`trajectory_option`'s notes); a lane that has
     converged or run out of iterations is held while the others step."""
 
-    def misfit(w):
-        initial = PlanarState(
-            x=lanes.position[:, 0],
-            y=lanes.position[:, 1],
-            heading=lanes.heading,
-            velocity_x=w[:, 0],
-            velocity_y=w[:, 1],
-            yaw_rate=w[:, 2],
-        )
-        out = rest_states(lanes.vehicles, lanes.wheels, lanes.scenes, initial, settings).state
-        return (jnp.stack([out.x, out.y, out.heading], axis=-1) - lanes.rest) / lanes.sd
+    misfit = partial(_rest_misfit, lanes, settings=settings)
 
     def unfinished(k, g):
         return (k < TRAJECTORY_ITERATIONS) & (jnp.max(jnp.abs(g), axis=-1) > TRAJECTORY_TOLERANCE)
@@ -247,8 +252,7 @@ def _adjusted(lanes: _Lanes, settings: Settings) -> TrajectoryOption:
             unknown,
         ),
     )
-    converged = jnp.all(jnp.isfinite(g), axis=-1) & (jnp.max(jnp.abs(g), axis=-1) <= TRAJECTORY_TOLERANCE)
-    return TrajectoryOption(lanes.start, w, g, k, converged)
+    return TrajectoryOption(lanes.start, w, g, k, largest(g) <= TRAJECTORY_TOLERANCE)
 
 
 def _with_fixed_partner(structure: Structure, option: TrajectoryOption) -> TrajectoryOption:
