@@ -280,7 +280,9 @@ def _all_features(accord):
 
 
 def test_rest_state_gradients_agree_with_finite_differences(accord):
-    params = _all_features(accord)
+    # Every leaf a strongly typed float64 array, as the bumped copies below are: a weakly typed leaf
+    # replaced by a strong one would compile the forward run again for each.
+    params = jax.tree_util.tree_map(lambda a: np.asarray(a, dtype=float), _all_features(accord))
     settings = Settings()
 
     def rest_vector(p):
