@@ -1,7 +1,7 @@
 """Batch throughput on synthetic cases: crash3 and the full solve, local workers and a Dask cluster.
 
     .venv/bin/python benchmarks/batch.py [--cases 1000] [--full-cases 200] [--folder DIR] [--seed 0]
-        [--fusion on|off]
+        [--fusion on|off] [--cache off|fresh|warm]
 
 Writes (or reuses, in ``--folder``) a synthetic set of ``max(--cases, --full-cases)`` cases
 (``invrecon.batch.write_synthetic_set``), then runs ``invrecon.batch.run_batch`` on the first
@@ -16,7 +16,9 @@ its reciprocal is the cases per second per core that a large batch approaches). 
 the full solve's 1-worker results (errors against the truth, coverage of the 95 % intervals).
 Each run writes a fresh results folder, so each worker compiles each structure once in every run;
 ``--cache fresh`` gives each run a new, empty compilation cache instead (what the ``invrecon batch``
-command uses by default), which its workers share, as on a fresh machine.
+command uses by default), which its workers share, as on a fresh machine; ``--cache warm`` gives each
+method one new cache that an unmeasured run of its first :data:`WARM_UP_CASES` cases fills first, and
+that all its runs then share, as on a machine that has solved cases of the same structure before.
 The workers run with XLA's multi-output fusion, as those of ``invrecon batch`` do (``--fusion off``
 without it).
 """
@@ -32,6 +34,9 @@ from pathlib import Path
 from invrecon.batch import read_results, run_batch, score_results, write_synthetic_set
 from invrecon.batch.worker import SINGLE_THREAD_ENVIRONMENT, limit_threads
 from invrecon.config import compilation_cache_environment, enable_multi_output_fusion
+
+WARM_UP_CASES = 16
+"""The cases of the unmeasured run that fills a warm cache (``--cache warm``): two of crash3's chunks."""
 
 
 def _synthetic_set(folder: Path, count: int, seed: int) -> list[Path]:
@@ -73,7 +78,10 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--fusion", choices=("on", "off"), default="on", help="XLA's multi-output fusion")
     parser.add_argument(
-        "--cache", choices=("off", "fresh"), default="off", help="no compilation cache, or a new one per run"
+        "--cache",
+        choices=("off", "fresh", "warm"),
+        default="off",
+        help="no compilation cache, a new one per run, or one per method filled by an unmeasured run",
     )
     args = parser.parse_args(argv)
     if args.fusion == "on":
@@ -93,6 +101,11 @@ def main(argv: list[str]) -> int:
     for method, listing, count in plans:
         if count < 1:
             continue
+        if args.cache == "warm":
+            print(f"{method}: filling a compilation cache with {WARM_UP_CASES} cases ...", flush=True)
+            warm_cache = _new_cache(work, True)
+            warm_up = _listing(paths[:WARM_UP_CASES], work / f"{method}-warm-up.txt")
+            _run(warm_up, work / f"{method}-warm-up", method, workers=1)
         for label, workers in (("local, 1 worker", 1), ("local, 2 workers", 2)):
             print(f"{method}: {count} cases, {label} ...", flush=True)
             _new_cache(work, args.cache == "fresh")
@@ -101,7 +114,7 @@ def main(argv: list[str]) -> int:
             if method == "optax" and workers == 1:
                 full_rows = rows
         print(f"{method}: {count} cases, Dask LocalCluster, 2 workers ...", flush=True)
-        cache = _new_cache(work, args.cache == "fresh")
+        cache = warm_cache if args.cache == "warm" else _new_cache(work, args.cache == "fresh")
         with LocalCluster(
             n_workers=2,
             threads_per_worker=1,
