@@ -20,23 +20,26 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from invrecon.batch import plan_chunks, read_results, run_batch, structure_key, worker
+from invrecon.batch import engine, plan_chunks, read_results, run_batch, structure_key, worker
 from invrecon.batch.cases import find_case_files
-from invrecon.batch.engine import CHUNK_CASES, METHODS
+from invrecon.batch.engine import CRASH3_CHUNK_CASES, METHODS
 from invrecon.batch.results import write_part
 from invrecon.batch.score import score_results
 from invrecon.batch.synthetic import APPROACH_ANGLE_RANGE, SPEED_RANGE, UNKNOWNS, synthetic_case
 from invrecon.batch.worker import SINGLE_THREAD_ENVIRONMENT, solve_chunk
 from invrecon.case import load_case, parse_case
 from invrecon.cli import app
-from invrecon.inverse import build_problem, crash3_estimate, crash3_estimates
+from invrecon.inverse import build_problem, crash3, crash3_estimate, crash3_estimates
 
 from .conftest import ACCORD, CASES
 
 runner = CliRunner()
 
 SYNTHETIC = 10
-"""Synthetic cases: more than one chunk (8 cases at most) for one structure."""
+"""Synthetic cases of one structure: more than one chunk of a full solve (8 cases at most)."""
+
+TEST_CHUNK = 4
+"""The crash3 chunk of the interrupted batch: its 10 synthetic cases are then three chunks."""
 
 TIMING = {"wall_time_s", "compile_time_s", "worker"}
 """Columns that differ between two runs of the same cases."""
@@ -125,13 +128,14 @@ def test_rows_carry_the_estimate_and_the_truth_and_compile_once_per_structure(lo
     assert compiling[-2] < 0.05 * compiling[-1]
 
 
-def test_an_interrupted_batch_resumed_gives_the_uninterrupted_results(local, case_dir, tmp_path):
+def test_an_interrupted_batch_resumed_gives_the_uninterrupted_results(local, case_dir, tmp_path, monkeypatch):
+    monkeypatch.setattr(engine, "CRASH3_CHUNK_CASES", TEST_CHUNK)
     out = tmp_path / "results"
     calls = []
 
     def interrupt(done, total):
         calls.append(done)
-        if len(calls) == 3:  # the start, the unreadable file's part, the first chunk of 8 cases
+        if len(calls) == 3:  # the start, the unreadable file's part, the first chunk
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
@@ -139,7 +143,7 @@ def test_an_interrupted_batch_resumed_gives_the_uninterrupted_results(local, cas
     assert len(list(out.glob("part-*.parquet"))) == 2
     (out / ".part-000003.4242.tmp").write_bytes(b"a part cut off by the kill")
     summary = _batch(case_dir, "--out", out, "--workers", 0)
-    assert summary["resumed"] == 1 + CHUNK_CASES
+    assert summary["resumed"] == 1 + TEST_CHUNK
     assert summary["solved"] == SYNTHETIC and summary["failed"] == 2
     assert not list(out.glob(".part-*"))
     assert _without_timing(read_results(out)) == _without_timing(local[1])
@@ -300,6 +304,9 @@ def test_chunks_keep_a_structure_together_and_spread_a_large_one():
     assert [len(c) for c in chunks] == [8, 8, 4, 2, 1]
     assert all(len({c.structure for c in chunk}) == 1 for chunk in chunks)
     assert [len(c) for c in plan_chunks([small] * 3, workers=1)] == [3]
+    assert [len(c) for c in plan_chunks([large] * 70, workers=2, most=CRASH3_CHUNK_CASES)] == [32, 32, 6]
+    # A crash3 chunk's trajectory options are one loop of that many cases.
+    assert CRASH3_CHUNK_CASES == crash3.OPTION_CASES
 
 
 def test_bad_arguments_exit_2_naming_them(case_dir, tmp_path):

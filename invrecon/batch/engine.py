@@ -10,9 +10,10 @@ the cases by structure key, splits each group into chunks and hands the chunks t
 
 A worker compiles the solve once per structure and keeps the code for every later case of that
 structure. A group is split into chunks of ``ceil(cases / workers)`` cases, at most
-:data:`CHUNK_CASES`, largest groups first: a structure with few cases goes whole to one worker (one
-compilation), one with many cases to all of them (one compilation on each). Each finished chunk is
-written at once as a part of the results (:mod:`invrecon.batch.results`).
+:data:`CHUNK_CASES` (:data:`CRASH3_CHUNK_CASES` for crash3), largest groups first: a structure
+with few cases goes whole to one worker (one compilation), one with many cases to all of them (one
+compilation on each). Each finished chunk is written at once as a part of the results
+(:mod:`invrecon.batch.results`).
 """
 
 from __future__ import annotations
@@ -36,6 +37,11 @@ CHUNK_CASES = 8
 """Cases at most in one chunk (one task of a worker, one part of the results): small enough that
 the parts follow the progress and an interrupted batch loses little work, large enough that a
 task's overhead (a few milliseconds) stays below 1 % of its cases' cost."""
+
+CRASH3_CHUNK_CASES = 32
+"""Cases at most in one chunk of ``--method crash3``: the trajectory options of a chunk's cases run
+as one loop (:data:`invrecon.inverse.crash3.OPTION_CASES`, the same number), which costs a case less
+the more cases it holds; a chunk of 32 crash3 cases is still under a second of work."""
 
 POOL_RESTARTS = 2
 """Times the local pool is started again after a worker process died (a crash in compiled code, the
@@ -100,19 +106,19 @@ class BatchSummary:
         }
 
 
-def plan_chunks(cases: list[CaseFile], workers: int) -> list[list[CaseFile]]:
+def plan_chunks(cases: list[CaseFile], workers: int, most: int = CHUNK_CASES) -> list[list[CaseFile]]:
     """Group ``cases`` by structure key and split each group into chunks, largest groups first.
 
-    A group of ``n`` cases is cut into chunks of ``ceil(n / workers)`` cases, at most
-    :data:`CHUNK_CASES`: a large group keeps every worker busy (each compiles its structure once), a
-    group of a few cases goes to a few workers.
+    A group of ``n`` cases is cut into chunks of ``ceil(n / workers)`` cases, at most ``most``
+    (:data:`CHUNK_CASES`; :data:`CRASH3_CHUNK_CASES` for crash3): a large group keeps every worker
+    busy (each compiles its structure once), a group of a few cases goes to a few workers.
     """
     groups: dict[str, list[CaseFile]] = {}
     for case in cases:
         groups.setdefault(case.structure, []).append(case)
     chunks = []
     for group in sorted(groups.values(), key=len, reverse=True):
-        size = max(1, min(CHUNK_CASES, math.ceil(len(group) / max(workers, 1))))
+        size = max(1, min(most, math.ceil(len(group) / max(workers, 1))))
         chunks += [group[i : i + size] for i in range(0, len(group), size)]
     return chunks
 
@@ -184,7 +190,8 @@ def run_batch(
         store([error_row(_payload(c), method, c.error) for c in unreadable])
     backend = _backend(workers, scheduler, len(solvable))
     try:
-        chunks = plan_chunks(solvable, backend.workers)
+        most = CRASH3_CHUNK_CASES if method == "crash3" else CHUNK_CASES
+        chunks = plan_chunks(solvable, backend.workers, most)
         for rows in backend.run(chunks, method):
             store(rows)
     finally:

@@ -55,9 +55,12 @@ TRAJECTORY_TOLERANCE = 0.1
 """The trajectory option has converged when each vehicle's simulated rest is within this many
 standard deviations of its measured rest, in x, y and heading."""
 
-OPTION_CASES = 8
-"""Cases at most whose trajectory options :func:`crash3_estimates` runs in one loop (a batch's chunk:
-:data:`invrecon.batch.engine.CHUNK_CASES`)."""
+OPTION_CASES = 32
+"""Cases at most whose trajectory options :func:`crash3_estimates` runs in one loop (a batch's crash3
+chunk: :data:`invrecon.batch.engine.CRASH3_CHUNK_CASES`); fewer are padded to it, so a structure has
+one compiled loop. The loop runs until its slowest lane is done and a spin-out's step is mostly the
+overhead of its kernels: on the synthetic set a case's estimate takes about 12.5 ms in loops of 32
+cases, 15 ms in 16 and 20 ms in 8 (docs/batch.md)."""
 
 FIRST_STEP = 0.5
 """The first Broyden step goes this fraction of the way SPIN2's Jacobian points. Full steps
