@@ -36,7 +36,8 @@ from invrecon.batch.worker import SINGLE_THREAD_ENVIRONMENT, limit_threads
 from invrecon.config import compilation_cache_environment, enable_multi_output_fusion
 
 WARM_UP_CASES = 16
-"""The cases of the unmeasured run that fills a warm cache (``--cache warm``): two of crash3's chunks."""
+"""The cases of the unmeasured run that fills a warm cache (``--cache warm``): one crash3 chunk (padded
+to :data:`invrecon.inverse.crash3.OPTION_CASES`, so the same compiled loop) and two of the full solve's."""
 
 
 def _synthetic_set(folder: Path, count: int, seed: int) -> list[Path]:
