@@ -15,6 +15,7 @@ import json
 import math
 import os
 import re
+import shutil
 import threading
 from functools import cache
 from pathlib import Path
@@ -36,11 +37,35 @@ def registry() -> pint.UnitRegistry:
     ``invrecon`` command sets ``JAX_COMPILATION_CACHE_DIR``, :mod:`invrecon.config`), pint keeps its
     parsed definitions in ``pint/`` beside it: a later process reads them back in about 15 ms instead
     of parsing them again (about 0.2 s). The conversion factor of each unit expression read is kept
-    there too (:func:`_multiplier`)."""
+    there too (:func:`_multiplier`).
+
+    The definitions are kept per pint installation (:func:`_definitions_folder`): pint's cache records
+    the absolute paths of the files it parsed, and one folder shared by two installations fails in
+    the second once the first is removed (hgrecco/pint#1572). A cache that cannot be read is removed
+    and written again."""
     import pint
 
+    folder = _definitions_folder()
+    if folder is None:
+        return pint.UnitRegistry()
+    try:
+        return pint.UnitRegistry(cache_folder=folder)
+    except OSError:
+        shutil.rmtree(folder, ignore_errors=True)
+        return pint.UnitRegistry(cache_folder=folder)
+
+
+def _definitions_folder() -> Path | None:
+    """pint's cache folder for its parsed definitions, ``pint/definitions-DIGEST`` beside JAX's
+    persistent compilation cache (DIGEST: the installed pint's folder and version), or None where
+    that cache is off."""
     folder = os.environ.get("JAX_COMPILATION_CACHE_DIR")
-    return pint.UnitRegistry(cache_folder=Path(folder).parent / "pint" if folder else None)
+    if not folder:
+        return None
+    import pint
+
+    installed = f"{Path(pint.__file__).parent} {pint.__version__}"
+    return Path(folder).parent / "pint" / f"definitions-{hashlib.sha256(installed.encode()).hexdigest()[:16]}"
 
 
 STANDARD_GRAVITY = 9.80665

@@ -5,11 +5,13 @@ import json
 import math
 import os
 import re
+import shutil
 import time
 import tomllib
 from pathlib import Path
 
 import jax
+import pint
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -28,6 +30,8 @@ from invrecon.units import (
     SI_UNITS,
     STANDARD_GRAVITY,
     UnitError,
+    _definitions_folder,
+    registry,
     to_si,
 )
 
@@ -335,3 +339,19 @@ def test_a_damaged_unit_factor_file_is_ignored(tmp_path):
     again = _read_in_new_process(tmp_path)
     assert again[2] == "True" and float(again[0]) == pytest.approx(3186 * POUND_FORCE, rel=1e-12)
     assert set(json.loads(written.read_text())) == {"force lbf", "speed mph"}
+
+
+def test_a_cache_of_pint_definitions_from_a_removed_installation_is_replaced(tmp_path, monkeypatch):
+    # pint's cache records the absolute paths of the files it parsed: a cache written by a copy of pint
+    # that is then removed (another virtual environment, deleted) makes pint itself fail to load.
+    monkeypatch.setenv("JAX_COMPILATION_CACHE_DIR", str(tmp_path / "jax"))
+    folder = _definitions_folder()
+    removed = tmp_path / "removed" / "pint"
+    shutil.copytree(Path(pint.__file__).parent, removed, ignore=shutil.ignore_patterns("*.py", "__pycache__"))
+    pint.UnitRegistry(filename=str(removed / "default_en.txt"), cache_folder=folder)
+    shutil.rmtree(removed)
+    with pytest.raises(OSError):
+        pint.UnitRegistry(cache_folder=folder)
+    units = registry.__wrapped__()
+    assert units.Quantity(3, "ft").to("m").magnitude == pytest.approx(3 * FOOT, rel=1e-15)
+    assert pint.UnitRegistry(cache_folder=folder).Quantity(1, "mph").to("m/s").magnitude == pytest.approx(MPH)
