@@ -46,6 +46,22 @@ MULTI_OUTPUT_FUSION_VARIABLE = "INVRECON_MULTI_OUTPUT_FUSION"
 ``false``, ``no``)."""
 
 
+THREADS_VARIABLE = "INVRECON_THREADS"
+"""Environment variable capping the threads that one solve runs its starts on (:func:`solve_threads`);
+a batch's workers set it to 1."""
+
+
+def solve_threads() -> int:
+    """Threads that one solve may run its Levenberg-Marquardt starts on at once: ``$INVRECON_THREADS``
+    where it is a positive integer, else the CPU count. Each compiled call runs on its calling thread,
+    so on a machine to itself a solve spreads its starts over the cores; a batch worker, one of a
+    core's worth, solves on its own thread only."""
+    value = os.environ.get(THREADS_VARIABLE, "").strip()
+    if value.isdigit() and int(value) > 0:
+        return int(value)
+    return os.cpu_count() or 1
+
+
 def enable_float64() -> None:
     """Switch JAX to 64-bit floats (``jax_enable_x64``), as every model of invrecon expects."""
     import jax

@@ -26,9 +26,10 @@ from invrecon.batch.engine import CRASH3_CHUNK_CASES, METHODS
 from invrecon.batch.results import write_part
 from invrecon.batch.score import score_results
 from invrecon.batch.synthetic import APPROACH_ANGLE_RANGE, SPEED_RANGE, UNKNOWNS, synthetic_case
-from invrecon.batch.worker import SINGLE_THREAD_ENVIRONMENT, solve_chunk
+from invrecon.batch.worker import SINGLE_THREAD_ENVIRONMENT, limit_threads, solve_chunk
 from invrecon.case import load_case, parse_case
 from invrecon.cli import app
+from invrecon.config import THREADS_VARIABLE, solve_threads
 from invrecon.inverse import build_problem, crash3, crash3_estimate, crash3_estimates
 
 from .conftest import ACCORD, CASES
@@ -332,6 +333,15 @@ def test_a_list_file_names_cases_relative_to_itself(case_dir, tmp_path):
     assert [c.key for c in cases] == ["synthetic_7_00001.toml"]
     assert [name for name, _ in skipped] == ["notes.toml"]
     listing.unlink()
+
+
+def test_a_worker_solves_on_one_thread(monkeypatch):
+    # The worker's limits: XLA without its thread pool, and each solve's starts one after the other.
+    monkeypatch.delenv(THREADS_VARIABLE, raising=False)
+    assert solve_threads() == (os.cpu_count() or 1)
+    limit_threads()
+    assert os.environ[THREADS_VARIABLE] == "1" and solve_threads() == 1
+    assert "intra_op_parallelism_threads=1" in os.environ["XLA_FLAGS"]
 
 
 def test_methods_match_the_solver_and_importing_the_command_line_loads_no_jax():

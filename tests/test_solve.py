@@ -7,6 +7,7 @@ fixture; the other tests use the cheap parts (residuals, the closed form, the sc
 import itertools
 import json
 import math
+import os
 import tomllib
 
 import jax
@@ -17,6 +18,7 @@ from typer.testing import CliRunner
 
 from invrecon.case import CaseError, SeparationSpec, load_case, parse_case
 from invrecon.cli import app
+from invrecon.config import THREADS_VARIABLE, solve_threads
 from invrecon.data.priors import friction_prior, yaw_inertia_prior
 from invrecon.inverse import build_problem, crash3, crash3_estimate, solve_problem
 from invrecon.inverse.crash3 import turn_variants
@@ -259,6 +261,28 @@ def test_the_secondary_start_is_seeded_by_another_turn_count(solved, problem):
     for seed in seeds:
         assert any(np.allclose(seed[:2], speeds) for speeds in variants)
         np.testing.assert_array_equal(seed[2:], start[2:])
+
+
+def test_a_solve_on_one_thread_is_the_solve_on_several(solved, problem, monkeypatch):
+    # A batch worker solves on its own thread only (INVRECON_THREADS=1): its starts one after the
+    # other, not in threads of their own; the same programs, so the same numbers to the last digit.
+    monkeypatch.setenv(THREADS_VARIABLE, "1")
+    assert solve_threads() == 1
+    alone = solve_problem(problem, "optax")
+    np.testing.assert_array_equal(alone.theta, solved.theta)
+    assert (alone.objective, alone.iterations, alone.evaluations, alone.residual_evaluations) == (
+        solved.objective,
+        solved.iterations,
+        solved.evaluations,
+        solved.residual_evaluations,
+    )
+    assert alone.message == solved.message
+
+
+@pytest.mark.parametrize(("value", "threads"), [("1", 1), ("3", 3), ("0", None), ("two", None), ("", None)])
+def test_solve_threads_reads_a_positive_count_else_the_cores(value, threads, monkeypatch):
+    monkeypatch.setenv(THREADS_VARIABLE, value)
+    assert solve_threads() == (threads or os.cpu_count() or 1)
 
 
 def test_distance_to_minimum_is_the_gauss_newton_decrease():

@@ -28,16 +28,18 @@ import time
 import tomllib
 from typing import Any
 
-from invrecon.config import with_flags
+from invrecon.config import THREADS_VARIABLE, with_flags
 
 SINGLE_THREAD_ENVIRONMENT = {
     "XLA_FLAGS": "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1",
     "OMP_NUM_THREADS": "1",
     "OPENBLAS_NUM_THREADS": "1",
     "MKL_NUM_THREADS": "1",
+    THREADS_VARIABLE: "1",
 }
 """The environment of a single-threaded worker: XLA's CPU backend without its Eigen thread pool,
-and OpenMP, OpenBLAS and MKL on one thread each."""
+OpenMP, OpenBLAS and MKL on one thread each, and each solve's starts one after the other
+(:func:`invrecon.config.solve_threads`)."""
 
 COMPILE_EVENTS = (
     "/jax/core/compile/jaxpr_trace_duration",

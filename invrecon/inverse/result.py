@@ -24,6 +24,7 @@ import numpy as np
 from scipy.special import chdtrc
 
 from invrecon.autodiff import forward_jacobian
+from invrecon.config import solve_threads
 from invrecon.inverse.crash3 import Crash3Estimate, crash3_estimate, crash3_estimates, turn_variants
 from invrecon.inverse.export_cache import exported_call, prefetch
 from invrecon.inverse.problem import (
@@ -451,15 +452,24 @@ def _solve_starts(
     (:func:`_screened_starts`) for at most ``SECONDARY_ITERATIONS`` iterations each.
 
     The main start runs in a thread of its own while the seeds are found; then the secondary starts
-    run in threads of their own (:func:`solve_starts`), beside it.
+    run in threads of their own (:func:`solve_starts`), beside it. Where
+    :func:`invrecon.config.solve_threads` is 1 (a batch's worker) they run one after the other on the
+    calling thread, the same results.
     """
     limit = problem.case.solve.max_iterations
-    with ThreadPoolExecutor(max_workers=1) as pool:
-        main = pool.submit(solve_starts, problem, start[None, :], [limit])
+    cap = min(SECONDARY_ITERATIONS, limit)
+
+    def secondary():
         seeds = _screened_starts(problem, estimate, start, speed_slots, count - 1) if count > 1 else start[:0]
-        cap = min(SECONDARY_ITERATIONS, limit)
-        others = solve_starts(problem, seeds, [cap] * len(seeds)) if len(seeds) else None
-        first = main.result()
+        return solve_starts(problem, seeds, [cap] * len(seeds)) if len(seeds) else None
+
+    if solve_threads() <= 1:
+        first, others = solve_starts(problem, start[None, :], [limit]), secondary()
+    else:
+        with ThreadPoolExecutor(max_workers=1) as pool:
+            main = pool.submit(solve_starts, problem, start[None, :], [limit])
+            others = secondary()
+            first = main.result()
     if others is None:
         return first
     batch = jax.tree_util.tree_map(lambda a, b: np.concatenate([a, b]), first, others)

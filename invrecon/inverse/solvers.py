@@ -23,7 +23,6 @@ IMM-REP-1999-05 (the gain-ratio update); Nocedal and Wright, "Numerical Optimiza
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from functools import partial
@@ -35,6 +34,7 @@ import numpy as np
 from jax import Array
 
 from invrecon.autodiff import forward_jacobian
+from invrecon.config import solve_threads
 from invrecon.inverse.export_cache import exported_call
 from invrecon.inverse.problem import (
     Evidence,
@@ -449,7 +449,8 @@ def least_squares_jit(
 
 
 def solve_starts(problem: Problem, starts: Array, max_iterations: Sequence[int]) -> LeastSquaresResult:
-    """Solve from each row of ``starts`` on its own, in parallel threads; the results stacked.
+    """Solve from each row of ``starts`` on its own, in parallel threads (at most
+    :func:`invrecon.config.solve_threads`); the results stacked.
 
     Unbatched, a rejected trial costs one residual evaluation (under ``vmap`` the Jacobian would be
     evaluated at every trial), and on a CPU each call runs on its calling thread, so that one thread
@@ -470,8 +471,12 @@ def solve_starts(problem: Problem, starts: Array, max_iterations: Sequence[int])
             np.asarray(max_iterations[k]),
         )
 
-    with ThreadPoolExecutor(max_workers=max(1, min(len(starts), os.cpu_count() or 1))) as pool:
-        results = list(pool.map(lambda k: jax.device_get(run(k)), range(len(starts))))
+    threads = min(len(starts), solve_threads())
+    if threads <= 1:
+        results = [jax.device_get(run(k)) for k in range(len(starts))]
+    else:
+        with ThreadPoolExecutor(max_workers=threads) as pool:
+            results = list(pool.map(lambda k: jax.device_get(run(k)), range(len(starts))))
     return jax.tree_util.tree_map(lambda *leaves: np.stack(leaves), *results)
 
 
