@@ -42,17 +42,18 @@ def registry() -> pint.UnitRegistry:
     The definitions are kept per pint installation (:func:`_definitions_folder`): pint's cache records
     the absolute paths of the files it parsed, and one folder shared by two installations fails in
     the second once the first is removed (hgrecco/pint#1572). A cache that cannot be read is removed
-    and written again."""
+    and written again; where the folder cannot be made, pint parses its definitions without one."""
     import pint
 
     folder = _definitions_folder()
-    if folder is None:
-        return pint.UnitRegistry()
-    try:
-        return pint.UnitRegistry(cache_folder=folder)
-    except OSError:
+    if folder is not None:
+        with contextlib.suppress(OSError):
+            return pint.UnitRegistry(cache_folder=folder)
         shutil.rmtree(folder, ignore_errors=True)
-        return pint.UnitRegistry(cache_folder=folder)
+        with contextlib.suppress(OSError):
+            return pint.UnitRegistry(cache_folder=folder)
+    # No cache folder, or one that cannot be made: the definitions parsed again in every process.
+    return pint.UnitRegistry()
 
 
 def _definitions_folder() -> Path | None:

@@ -355,3 +355,10 @@ def test_a_cache_of_pint_definitions_from_a_removed_installation_is_replaced(tmp
     units = registry.__wrapped__()
     assert units.Quantity(3, "ft").to("m").magnitude == pytest.approx(3 * FOOT, rel=1e-15)
     assert pint.UnitRegistry(cache_folder=folder).Quantity(1, "mph").to("m/s").magnitude == pytest.approx(MPH)
+
+
+def test_a_cache_folder_that_cannot_be_made_costs_only_time(tmp_path, monkeypatch):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    monkeypatch.setenv("JAX_COMPILATION_CACHE_DIR", str(blocker / "jax"))
+    assert registry.__wrapped__().Quantity(2, "ft").to("m").magnitude == pytest.approx(2 * FOOT, rel=1e-15)
