@@ -233,6 +233,20 @@ def test_score_refuses_results_without_truth_and_a_folder_without_results(tmp_pa
     assert empty.exit_code == 2 and "no results" in empty.stderr
 
 
+def test_a_damaged_part_file_is_named_and_nothing_is_solved_over_it(local, case_dir, tmp_path):
+    out = tmp_path / "results"
+    shutil.copytree(local[0]["results"], out)
+    damaged = sorted(out.glob("part-*.parquet"))[0]
+    damaged.write_bytes(damaged.read_bytes()[:100])
+    before = sorted(p.name for p in out.iterdir())
+    for arguments in (["batch", str(case_dir), "--out", str(out), "--method", "crash3"], ["score", str(out)]):
+        result = runner.invoke(app, arguments)
+        assert result.exit_code == 2 and result.stdout == "", arguments
+        assert f"{damaged}: not a readable part file of batch results" in result.stderr
+        assert "remove it" in result.stderr
+    assert sorted(p.name for p in out.iterdir()) == before
+
+
 def test_score_of_the_synthetic_crash3_batch(local, tmp_path):
     out = tmp_path / "results"
     shutil.copytree(local[0]["results"], out)

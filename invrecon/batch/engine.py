@@ -226,7 +226,10 @@ def _earlier_rows(out: Path, method: str) -> dict[str, dict[str, Any]]:
     remove_temporary_files(out)
     if not part_files(out):
         return {}
-    rows = read_results(out)
+    try:
+        rows = read_results(out)
+    except ValueError as err:
+        raise BatchInputError(f"--out {err}") from None
     methods = sorted({row["method"] for row in rows} - {method})
     if methods:
         raise BatchInputError(

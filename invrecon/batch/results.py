@@ -101,8 +101,10 @@ def read_results(folder: str | Path) -> list[dict[str, Any]]:
     Raises
     ------
     ValueError
-        When ``folder`` is not a results folder (no part file).
+        When ``folder`` is not a results folder (no part file), or a part file cannot be read as one
+        (damaged, or another table), naming it.
     """
+    import pyarrow as pa
     import pyarrow.parquet as pq
 
     folder = Path(folder)
@@ -111,7 +113,14 @@ def read_results(folder: str | Path) -> list[dict[str, Any]]:
         raise ValueError(f"{folder}: no results (no part-*.parquet file)")
     latest: dict[str, dict[str, Any]] = {}
     for _, path in parts:
-        for row in pq.read_table(path, schema=schema()).to_pylist():
+        try:
+            table = pq.read_table(path, schema=schema())
+        except (pa.ArrowException, OSError) as err:
+            raise ValueError(
+                f"{path}: not a readable part file of batch results ({err}); remove it, and a batch "
+                "resumed in this folder solves its cases again"
+            ) from None
+        for row in table.to_pylist():
             latest.pop(row["case"], None)
             latest[row["case"]] = row
     return sorted(latest.values(), key=lambda row: row["case"])
