@@ -785,3 +785,35 @@ def test_a_bad_polar_impact_centre_names_the_field(folder):
         ["impact", str(_edited(folder, IMPACT, old, both)), "--json"],
         "impact.vehicles[0]: give exactly one of impact_centre = [forward, right] and impact_centre_polar",
     )
+
+
+_PLOTTING = [
+    ["solve", str(INTERSECTION), "--method", "crash3"],
+    ["impact", str(IMPACT)],
+    ["simulate", str(ACCORD)],
+    ["doe", str(ACCORD), "--factors", str(CASES / "sae_2020_0639_doe_factors.toml")],
+    ["sweep", str(INTERSECTION)],
+    ["posterior", str(INTERSECTION)],
+    ["severity", "--delta-v", "20 mph"],
+    ["fit-crush", str(NHTSA)],
+]
+
+
+@pytest.mark.parametrize("command", _PLOTTING, ids=[c[0] for c in _PLOTTING])
+def test_a_plot_that_cannot_be_written_is_refused_before_the_model_runs(command, tmp_path):
+    # Checked before the model runs: nothing is computed for a file that cannot be written.
+    missing = tmp_path / "no such folder" / "plot.png"
+    _exit_2([*command, "--plot", str(missing)], "--plot", "does not exist")
+    _exit_2([*command, "--plot", str(tmp_path / "plot.xyz")], "--plot", "not an image format", ".png")
+    _exit_2([*command, "--plot", str(tmp_path)], "--plot", "is a folder")
+
+
+def test_output_folders_that_cannot_be_made_exit_2_naming_them(tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    _exit_2(["synth", "2", "--out", str(blocker / "cases")], "--out", "cannot write the case files")
+    _exit_2(
+        ["batch", str(CASES), "--out", str(blocker / "results"), "--method", "crash3"],
+        "--out",
+        "cannot make the results folder",
+    )

@@ -222,7 +222,11 @@ def _earlier_rows(out: Path, method: str) -> dict[str, dict[str, Any]]:
     ``out`` can hold this batch's results."""
     if out.exists() and not out.is_dir():
         raise BatchInputError(f"--out {out}: a file, not a results folder")
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        message = f"--out {out}: cannot make the results folder ({err.strerror or err})"
+        raise BatchInputError(message) from None
     remove_temporary_files(out)
     if not part_files(out):
         return {}

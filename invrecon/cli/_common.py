@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import sys
@@ -35,6 +36,38 @@ def fail(message: str, code: int = EXIT_BAD_INPUT) -> typer.Exit:
     stderr.print("[bold red]error:[/] ", end="", highlight=False)
     stderr.print(message, highlight=False, markup=False, soft_wrap=True)
     return typer.Exit(code)
+
+
+def check_output(path: Path, option: str) -> None:
+    """Exit 2 naming ``option`` where ``path`` cannot be written: a folder, or in a missing folder."""
+    if path.is_dir():
+        raise fail(f"{option} = {path}: is a folder; give a file name such as {path / 'report.html'}")
+    if not path.resolve().parent.is_dir():
+        raise fail(f"{option} = {path}: the folder {path.resolve().parent} does not exist")
+
+
+def check_image(path: Path, option: str = "--plot") -> None:
+    """:func:`check_output`, and exit 2 naming ``option`` where matplotlib cannot write ``path``'s format
+    (its suffix)."""
+    check_output(path, option)
+    from matplotlib.figure import Figure
+
+    formats = Figure().canvas.get_supported_filetypes()
+    if path.suffix.lower().lstrip(".") not in formats:
+        raise fail(
+            f"{option} = {path}: not an image format matplotlib writes; end the name with one of "
+            + ", ".join(f".{name}" for name in sorted(formats))
+        )
+
+
+@contextlib.contextmanager
+def writing(path: Path, option: str):
+    """Exit 2 naming ``option`` and ``path`` where writing the file in the block fails (no permission,
+    a full disk)."""
+    try:
+        yield
+    except OSError as err:
+        raise fail(f"{option} = {path}: {err.strerror or err}") from None
 
 
 def warn(message: str) -> None:

@@ -16,6 +16,7 @@ from invrecon.cli._common import (
     PlotOption,
     SpinOutVehicleOption,
     UnitsOption,
+    check_image,
     fail,
     finite,
     print_json,
@@ -24,6 +25,7 @@ from invrecon.cli._common import (
     stderr,
     stdout,
     warn,
+    writing,
 )
 from invrecon.cli._responses import plot_units, response_unit
 
@@ -71,6 +73,8 @@ def doe(
     """Run a two-level design of experiments on the spin-out: effects, ANOVA, aliases, gradients and,
     with --sobol, Sobol' indices."""
     system = read_units(units)
+    if plot is not None:
+        check_image(plot)
     if sobol is not None:
         from invrecon.uncertainty.sobol import check_base_samples
 
@@ -156,14 +160,15 @@ def doe(
     if plot is not None:
         from invrecon.uncertainty.plots import plot_effects
 
-        plot_effects(
-            chosen,
-            study.trials,
-            study.analyses,
-            plot,
-            study.gradient_effects or None,
-            plot_units(system, study.trials),
-        )
+        with writing(plot, "--plot"):
+            plot_effects(
+                chosen,
+                study.trials,
+                study.analyses,
+                plot,
+                study.gradient_effects or None,
+                plot_units(system, study.trials),
+            )
     if json_output:
         print_json(payload)
         return

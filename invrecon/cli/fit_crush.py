@@ -10,7 +10,17 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from invrecon.cli._common import EXIT_BAD_INPUT, EXIT_NOT_CONVERGED, fail, print_json, stderr, stdout, warn
+from invrecon.cli._common import (
+    EXIT_BAD_INPUT,
+    EXIT_NOT_CONVERGED,
+    check_image,
+    fail,
+    print_json,
+    stderr,
+    stdout,
+    warn,
+    writing,
+)
 from invrecon.units import INCH, MPH, POUND_FORCE
 
 TestsArgument = Annotated[
@@ -47,6 +57,8 @@ def fit_crush(
     from invrecon.data import nhtsa
 
     forced_b0 = _checked_options(intercept, b0, restitution)
+    if plot is not None:
+        check_image(plot)
     try:
         data = nhtsa.read_barrier_tests(tests)
         test_weights = _read_weights(tests, weights, data) if weights else None
@@ -73,7 +85,8 @@ def fit_crush(
     if plot is not None:
         from invrecon.report.crush_fit import plot_crush_fits
 
-        plot_crush_fits(fits, plot)
+        with writing(plot, "--plot"):
+            plot_crush_fits(fits, plot)
     if json_output:
         print_json(_payload(fits, skipped, data))
         return

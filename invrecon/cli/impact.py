@@ -13,12 +13,14 @@ from invrecon.cli._common import (
     CaseArgument,
     JsonOption,
     UnitsOption,
+    check_image,
     fail,
     finite,
     print_json,
     read_case,
     read_units,
     stdout,
+    writing,
 )
 
 ImpactPlotOption = Annotated[
@@ -38,6 +40,8 @@ def impact(
     from invrecon.workflows.impact import planar_impact_inputs
 
     system = read_units(units)
+    if plot is not None:
+        check_image(plot)
     spec = read_case(case)
     try:
         vehicle1, vehicle2, keywords = planar_impact_inputs(spec)
@@ -75,7 +79,8 @@ def impact(
     if plot is not None:
         from invrecon.report.impact_diagram import plot_impact
 
-        plot_impact(spec, (vehicle1, vehicle2), keywords["crush_plane_angle"], result, plot, system)
+        with writing(plot, "--plot"):
+            plot_impact(spec, (vehicle1, vehicle2), keywords["crush_plane_angle"], result, plot, system)
     if json_output:
         print_json(payload)
         return

@@ -23,6 +23,7 @@ from invrecon.cli._common import (
     CaseArgument,
     JsonOption,
     UnitsOption,
+    check_image,
     fail,
     finite,
     print_json,
@@ -179,13 +180,12 @@ def posterior(
     units: UnitsOption = "us",
 ) -> None:
     """The Bayesian posterior of the impact speeds, delta-V, PDOF and EES beside the Laplace intervals."""
-    from invrecon.cli.report import check_output
 
     system = read_units(units)
     if method not in POSTERIOR_METHODS:
         raise fail(f"--method = {method!r}: use one of {', '.join(POSTERIOR_METHODS)}")
     if plot is not None:
-        check_output(plot, "--plot")
+        check_image(plot)
     spec = read_case(case)
     from invrecon.inverse import build_problem, solve_problem
     from invrecon.uncertainty.posterior import sample_posterior

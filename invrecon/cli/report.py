@@ -18,6 +18,7 @@ from invrecon.cli._common import (
     CaseArgument,
     JsonOption,
     UnitsOption,
+    check_output,
     fail,
     print_json,
     read_case,
@@ -30,14 +31,6 @@ from invrecon.cli.solve import MethodOption, result_payload
 OutOption = Annotated[
     Path, typer.Option("--out", help="Write the report to this HTML file.", show_default=False)
 ]
-
-
-def check_output(path: Path, option: str) -> None:
-    """Exit 2 naming ``option`` where ``path`` cannot be written: a folder, or in a missing folder."""
-    if path.is_dir():
-        raise fail(f"{option} = {path}: is a folder; give a file name such as {path / 'report.html'}")
-    if not path.resolve().parent.is_dir():
-        raise fail(f"{option} = {path}: the folder {path.resolve().parent} does not exist")
 
 
 def write_report_file(

@@ -14,12 +14,14 @@ from invrecon.cli._common import (
     EXIT_NOT_CONVERGED,
     JsonOption,
     UnitsOption,
+    check_image,
     fail,
     print_json,
     read_case,
     read_units,
     stdout,
     warn,
+    writing,
 )
 from invrecon.cli._quantity import positive, quantity
 from invrecon.units import DEGREE, STANDARD_GRAVITY
@@ -122,6 +124,8 @@ def severity(
             "give the pulse as one of --delta-v, --case or --pulse-csv"
             + (f" (got {', '.join(given)})" if given else "")
         )
+    if plot is not None:
+        check_image(plot)
     shaping = {
         "--pdof": pdof,
         "--duration": duration,
@@ -171,7 +175,8 @@ def severity(
     if plot is not None:
         from invrecon.report.severity import plot_pulses
 
-        plot_pulses([panel for panel, _ in panels], plot, system)
+        with writing(plot, "--plot"):
+            plot_pulses([panel for panel, _ in panels], plot, system)
     if json_output:
         if case is not None:
             print_json({"vehicles": {panel.title: record for panel, record in panels}})

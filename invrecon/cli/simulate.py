@@ -13,12 +13,14 @@ from invrecon.cli._common import (
     JsonOption,
     PlotOption,
     UnitsOption,
+    check_image,
     fail,
     finite,
     print_json,
     read_case,
     read_units,
     stdout,
+    writing,
 )
 from invrecon.units import FOOT
 from invrecon.validation import STEP_RANGE, validate_range, validate_step_count
@@ -38,6 +40,8 @@ def simulate(
     from invrecon.workflows.spin_out import simulate_case
 
     system = read_units(units)
+    if plot is not None:
+        check_image(plot)
     spec = read_case(case)
     if dt is not None:
         try:
@@ -75,7 +79,8 @@ def simulate(
     if plot is not None:
         from invrecon.report.diagram import plot_trajectories
 
-        plot_trajectories(spec, runs, plot, system)
+        with writing(plot, "--plot"):
+            plot_trajectories(spec, runs, plot, system)
     if json_output:
         print_json(payload)
         return

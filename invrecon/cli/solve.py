@@ -17,12 +17,15 @@ from invrecon.cli._common import (
     JsonOption,
     PlotOption,
     UnitsOption,
+    check_image,
+    check_output,
     fail,
     print_json,
     read_case,
     read_units,
     stdout,
     warn,
+    writing,
 )
 from invrecon.cli._occupant import occupant_line, occupant_record
 
@@ -133,11 +136,13 @@ def solve(
     units: UnitsOption = "us",
 ) -> None:
     """Reconstruct the impact speeds, delta-V and EES from the scene evidence, with 95 % intervals."""
-    from invrecon.cli.report import check_output, say_written, write_report_file
+    from invrecon.cli.report import say_written, write_report_file
 
     system = read_units(units)
     if report is not None:
         check_output(report, "--report")
+    if plot is not None:
+        check_image(plot)
     from invrecon.inverse import METHODS, build_problem, solve_problem
     from invrecon.workflows.severity import occupant_range_in_background
 
@@ -168,7 +173,8 @@ def solve(
         from invrecon.report.solve_diagram import plot_solution
 
         compiling.result()
-        plot_solution(problem, result, plot, system)
+        with writing(plot, "--plot"):
+            plot_solution(problem, result, plot, system)
     written = None
     if report is not None:
         command = [

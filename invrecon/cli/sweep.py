@@ -25,6 +25,7 @@ from invrecon.cli._common import (
     PlotOption,
     SpinOutVehicleOption,
     UnitsOption,
+    check_image,
     fail,
     finite,
     print_json,
@@ -33,6 +34,7 @@ from invrecon.cli._common import (
     stderr,
     stdout,
     warn,
+    writing,
 )
 from invrecon.cli._responses import plot_units, response_unit
 
@@ -83,6 +85,8 @@ def sweep(
     """Monte Carlo: the reconstruction re-solved for draws of its evidence (impact speeds, delta-V,
     PDOF, EES), or with --factors the spin-out over its inputs' uncertainty."""
     system = read_units(units)
+    if plot is not None:
+        check_image(plot)
     if factors is None:
         if vehicle is not None:
             raise fail("--vehicle chooses the vehicle of a spin-out sweep: give --factors with it")
@@ -136,7 +140,8 @@ def sweep(
     if plot is not None:
         from invrecon.uncertainty.plots import plot_sweep
 
-        plot_sweep(result.outputs, plot, display=plot_units(system, result.outputs))
+        with writing(plot, "--plot"):
+            plot_sweep(result.outputs, plot, display=plot_units(system, result.outputs))
     if json_output:
         print_json(payload)
         return
@@ -166,10 +171,6 @@ def _reconstruction(
     """The sampling distribution of the reconstruction: its table or JSON, and its plot."""
     import numpy as np
 
-    from invrecon.cli.report import check_output
-
-    if plot is not None:
-        check_output(plot, "--plot")
     spec = read_case(case)
     from invrecon.inverse import build_problem, solve_problem
     from invrecon.uncertainty.sampling import sampling_distribution

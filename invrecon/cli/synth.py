@@ -43,6 +43,8 @@ def synth(
             )
         except ValueError as err:
             raise fail(str(err), EXIT_NOT_CONVERGED) from None
+        except OSError as err:
+            raise fail(f"--out {out}: cannot write the case files ({err.strerror or err})") from None
     if json_output:
         print_json({"cases": count, "seed": seed, "out": str(out), "files": [str(p) for p in paths]})
     else:
