@@ -817,3 +817,12 @@ def test_output_folders_that_cannot_be_made_exit_2_naming_them(tmp_path):
         "--out",
         "cannot make the results folder",
     )
+
+
+@pytest.mark.parametrize(
+    "command",
+    [["sweep", str(INTERSECTION)], ["posterior", str(INTERSECTION)], ["synth", "1", "--out", "unused"]],
+    ids=["sweep", "posterior", "synth"],
+)
+def test_a_negative_seed_exits_2_naming_the_option(command):
+    _exit_2([*command, "--seed", "-1"], "--seed", "greater than or equal to 0")

@@ -66,7 +66,7 @@ SamplesOption = Annotated[
         show_default=False,
     ),
 ]
-SeedOption = Annotated[int, typer.Option("--seed", help="Seed of the draws.")]
+SeedOption = Annotated[int, typer.Option("--seed", min=0, help="Seed of the draws.")]
 PosteriorPlotOption = Annotated[
     Path | None,
     typer.Option("--plot", help="Write the posterior histograms beside the Laplace normals (PNG, PDF, SVG)."),

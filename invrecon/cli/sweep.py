@@ -76,7 +76,7 @@ def sweep(
             show_default=False,
         ),
     ] = None,
-    seed: Annotated[int, typer.Option("--seed", help="Seed of the draws.")] = 0,
+    seed: Annotated[int, typer.Option("--seed", min=0, help="Seed of the draws.")] = 0,
     json_output: JsonOption = False,
     plot: PlotOption = None,
     vehicle: SpinOutVehicleOption = None,

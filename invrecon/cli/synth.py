@@ -14,7 +14,7 @@ OutOption = Annotated[
     Path, typer.Option("--out", help="Folder for the case files (created).", show_default=False)
 ]
 SeedOption = Annotated[
-    int, typer.Option("--seed", help="Seed of the set: the same seed writes the same files.")
+    int, typer.Option("--seed", min=0, help="Seed of the set: the same seed writes the same files.")
 ]
 
 
