@@ -54,8 +54,8 @@ a batch's workers set it to 1."""
 def solve_threads() -> int:
     """Threads that one solve may run its Levenberg-Marquardt starts on at once: ``$INVRECON_THREADS``
     where it is a positive integer, else the CPU count. Each compiled call runs on its calling thread,
-    so on a machine to itself a solve spreads its starts over the cores; a batch worker, one of a
-    core's worth, solves on its own thread only."""
+    so on a machine to itself a solve spreads its starts over the cores; a batch's worker, one per
+    core, solves on its own thread only."""
     value = os.environ.get(THREADS_VARIABLE, "").strip()
     if value.isdigit() and int(value) > 0:
         return int(value)

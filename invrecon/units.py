@@ -35,9 +35,9 @@ def registry() -> pint.UnitRegistry:
 
     Where JAX's persistent compilation cache is switched on by its environment variable (the
     ``invrecon`` command sets ``JAX_COMPILATION_CACHE_DIR``, :mod:`invrecon.config`), pint keeps its
-    parsed definitions in ``pint/`` beside it: a later process reads them back in about 15 ms instead
-    of parsing them again (about 0.2 s). The conversion factor of each unit expression read is kept
-    there too (:func:`_multiplier`).
+    parsed definitions in ``pint/definitions-DIGEST/`` beside it: a later process reads them back in
+    about 15 ms instead of parsing them again (about 0.2 s). The conversion factor of each unit
+    expression read is kept in ``pint/`` too (:func:`_multiplier`).
 
     The definitions are kept per pint installation (:func:`_definitions_folder`): pint's cache records
     the absolute paths of the files it parsed, and one folder shared by two installations fails in

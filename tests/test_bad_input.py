@@ -805,7 +805,7 @@ def test_a_plot_that_cannot_be_written_is_refused_before_the_model_runs(command,
     missing = tmp_path / "no such folder" / "plot.png"
     _exit_2([*command, "--plot", str(missing)], "--plot", "does not exist")
     _exit_2([*command, "--plot", str(tmp_path / "plot.xyz")], "--plot", "not an image format", ".png")
-    _exit_2([*command, "--plot", str(tmp_path)], "--plot", "is a folder")
+    _exit_2([*command, "--plot", str(tmp_path)], "--plot", "is a folder", "plot.png")
 
 
 def test_output_folders_that_cannot_be_made_exit_2_naming_them(tmp_path):

@@ -38,10 +38,11 @@ def fail(message: str, code: int = EXIT_BAD_INPUT) -> typer.Exit:
     return typer.Exit(code)
 
 
-def check_output(path: Path, option: str) -> None:
-    """Exit 2 naming ``option`` where ``path`` cannot be written: a folder, or in a missing folder."""
+def check_output(path: Path, option: str, example: str = "report.html") -> None:
+    """Exit 2 naming ``option`` where ``path`` cannot be written: a folder (the message suggests
+    ``example`` in it), or in a missing folder."""
     if path.is_dir():
-        raise fail(f"{option} = {path}: is a folder; give a file name such as {path / 'report.html'}")
+        raise fail(f"{option} = {path}: is a folder; give a file name such as {path / example}")
     if not path.resolve().parent.is_dir():
         raise fail(f"{option} = {path}: the folder {path.resolve().parent} does not exist")
 
@@ -49,7 +50,7 @@ def check_output(path: Path, option: str) -> None:
 def check_image(path: Path, option: str = "--plot") -> None:
     """:func:`check_output`, and exit 2 naming ``option`` where matplotlib cannot write ``path``'s format
     (its suffix)."""
-    check_output(path, option)
+    check_output(path, option, "plot.png")
     from matplotlib.figure import Figure
 
     formats = Figure().canvas.get_supported_filetypes()
