@@ -808,6 +808,17 @@ def test_a_plot_that_cannot_be_written_is_refused_before_the_model_runs(command,
     _exit_2([*command, "--plot", str(tmp_path)], "--plot", "is a folder", "plot.png")
 
 
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full (a device that is always full)")
+@pytest.mark.parametrize(
+    "command", [_PLOTTING[1], _PLOTTING[6], _PLOTTING[7]], ids=["impact", "severity", "fit-crush"]
+)
+def test_a_plot_the_disk_refuses_exits_2_naming_it(command, tmp_path):
+    # Passes the checks made before the model runs; the write itself fails (no space left).
+    full = tmp_path / "plot.png"
+    full.symlink_to("/dev/full")
+    _exit_2([*command, "--plot", str(full)], f"--plot = {full}", "No space left on device")
+
+
 def test_output_folders_that_cannot_be_made_exit_2_naming_them(tmp_path):
     blocker = tmp_path / "a_file"
     blocker.write_text("not a folder")

@@ -32,6 +32,7 @@ from invrecon.cli._common import (
     stderr,
     stdout,
     warn,
+    writing,
 )
 
 POSTERIOR_METHODS = ("importance", "nuts")
@@ -208,10 +209,8 @@ def posterior(
         except ValueError as err:
             raise fail(str(err)) from None
     if plot is not None:
-        try:
+        with writing(plot, "--plot"):
             _plot(found, plot, system)
-        except (ValueError, OSError) as err:
-            raise fail(f"--plot = {plot}: {err}") from None
     if json_output:
         print_json(posterior_payload(found, seed))
     else:

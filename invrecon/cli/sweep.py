@@ -198,11 +198,9 @@ def _reconstruction(
     if plot is not None:
         from invrecon.uncertainty.plots import plot_impact_quantities
 
-        try:
+        with writing(plot, "--plot"):
             weights = np.full(kept, 1.0 / kept)
             plot_impact_quantities(found.values, found.laplace, weights, plot, system, "re-solved")
-        except (ValueError, OSError) as err:
-            raise fail(f"--plot = {plot}: {err}") from None
     summary = found.summary()
     if json_output:
         print_json(_reconstruction_payload(found, summary, seed))
