@@ -87,3 +87,36 @@ def test_the_standing_cars_are_found_standing_or_nearly(figures):
     for test, speed in figures["standing"]:
         assert speed.lo <= 0.0 <= speed.hi, test
         assert speed.value < (1.5 if test == 3 else 0.1), test
+
+
+def _crash3(test: int):
+    from invrecon.case import load_case
+    from invrecon.inverse import build_problem, solve_problem
+
+    problem = build_problem(load_case(ROOT / "cases" / f"ricsac_0{test}.toml"))
+    return problem, solve_problem(problem, method="crash3")
+
+
+@pytest.mark.parametrize("test", [4, 5])
+def test_a_closed_form_speed_against_the_approach_direction_is_no_answer_and_says_why(test):
+    # The struck car of tests 4 and 5 stands; the closed form splits the measured separation velocities
+    # into -2.10 and -2.28 m/s for it (docs/validation.md, the crash3 column).
+    _, result = _crash3(test)
+    assert not result.converged
+    speed = result.vehicles["v2"].impact_speed.value
+    assert speed < 0.0
+    assert f"v2's impact speed is {speed:.3g} m/s, against its approach direction" in result.message
+    assert "v1's" not in result.message
+
+
+def test_a_closed_form_that_finds_a_car_standing_is_an_answer():
+    import dataclasses
+
+    import numpy as np
+
+    from invrecon.inverse.result import _crash3_result
+
+    problem, result = _crash3(4)
+    standing = dataclasses.replace(result.crash3, impact_speed=np.array([16.69, 0.0]))
+    assert _crash3_result(problem, standing).converged
+    assert "admissible" not in _crash3_result(problem, standing).message

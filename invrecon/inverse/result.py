@@ -715,6 +715,21 @@ _unrotate = jax.jit(unrotate)
 # new process, a compilation of its own).
 
 
+def _inadmissible_speeds(problem: Problem, estimate: Crash3Estimate) -> list[str]:
+    """Why the closed form's impact speeds are no answer, one line per moving vehicle whose speed is
+    negative (against its approach direction; 0 is a standing vehicle). The closed form knows no
+    bounds; the full solve keeps each speed within ``solve.speed_bounds``."""
+    lines = []
+    for i, vid in problem.moving:
+        speed = float(estimate.impact_speed[i])
+        if speed < 0.0:
+            lines.append(
+                f"{vid}'s impact speed is {speed:.3g} m/s, against its approach direction (a speed is "
+                "at least 0; the full solve, the default method, keeps it within solve.speed_bounds)"
+            )
+    return lines
+
+
 def _crash3_result(problem: Problem, estimate: Crash3Estimate) -> Result:
     vehicles = {}
     headings, directions = np.asarray(problem.known.heading), np.asarray(problem.known.direction)
@@ -755,13 +770,15 @@ def _crash3_result(problem: Problem, estimate: Crash3Estimate) -> Result:
         for u in problem.unknowns
         if u.kind == SPEED_KIND
     }
-    speeds = estimate.impact_speed[[i for i, _ in problem.moving]]
     message = f"closed form: {estimate.method}"
     if estimate.condition_number is not None:
         message += f" (condition number {estimate.condition_number:.3g})"
+    inadmissible = _inadmissible_speeds(problem, estimate)
+    if inadmissible:
+        message += "; no admissible estimate: " + "; ".join(inadmissible)
     return Result(
         method="crash3",
-        converged=bool(np.all(np.isfinite(speeds)) and np.all(speeds > 0)),
+        converged=not inadmissible,
         message=message,
         objective=float("nan"),
         theta=np.asarray(estimate.impact_speed),
