@@ -454,10 +454,14 @@ def test_two_objects_in_the_impact_are_refused():
         parse_case(data)
 
 
-def test_the_solve_refuses_a_plot_against_a_fixed_object(tmp_path):
-    _exit_2(
-        ["solve", str(POLE), "--plot", str(tmp_path / "x.png")], "--plot: the scale diagram and the report"
+def test_the_solve_draws_and_reports_a_case_against_a_fixed_object(tmp_path):
+    plot, report = tmp_path / "pole.png", tmp_path / "pole.html"
+    result = runner.invoke(
+        app, ["solve", str(POLE), "--method", "crash3", "--plot", str(plot), "--report", str(report)]
     )
+    assert result.exit_code == 0, result.output
+    assert plot.stat().st_size > 10_000
+    assert "pole: fixed object" in report.read_text(encoding="utf-8")
 
 
 # --------------------------------------------------------------------------------------------------

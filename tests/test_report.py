@@ -207,3 +207,33 @@ def test_a_solve_that_did_not_converge_exits_1_and_the_report_says_so(tmp_path, 
     html = out.read_text(encoding="utf-8")
     assert '<div class="status misfit" id="status">' in html
     assert "gave no usable impact speed" in html
+
+
+def test_a_case_without_rest_evidence_has_its_report_and_plot(tmp_path):
+    # RICSAC test 3: measured separation velocities and crush, no rest positions; the chain ends at
+    # separation, so there is no path to draw (the diagram indexed one that does not exist); the plot
+    # is the impact configuration.
+    case = CASES / "ricsac_03.toml"
+    out, plot = tmp_path / "ricsac.html", tmp_path / "ricsac.png"
+    result = runner.invoke(app, ["solve", str(case), "--report", str(out), "--plot", str(plot)])
+    assert result.exit_code == 0, result.output
+    assert plot.stat().st_size > 10_000
+    html = out.read_text(encoding="utf-8")
+    assert "The impact configuration" in html and "The trajectories to rest" not in html
+    crash3 = _table(html, "crash3-table")
+    assert crash3.count("measured (solve.vehicles[].separation), no SPIN2 or trajectory option") == 2
+    assert "trajectory option" not in crash3.replace("no SPIN2 or trajectory option", "")
+
+
+def test_a_case_against_a_fixed_pole_has_its_report(tmp_path):
+    # The fixed partner has no solve.vehicles entry, no result and no path: the report names it in the
+    # impact configuration and gives the one vehicle's results.
+    case = CASES / "pole_impact_example.toml"
+    out = tmp_path / "pole.html"
+    result = runner.invoke(app, ["report", str(case), "--out", str(out), "--method", "crash3"])
+    assert result.exit_code == 0, result.output
+    html = out.read_text(encoding="utf-8")
+    assert "pole: fixed object" in html and "pole, immovable" in html
+    header = re.search(r'<table id="results-table">\s*<thead>(.*?)</thead>', html, flags=re.S).group(1)
+    assert re.findall(r'<th class="vehicle">(.*?)</th>', header) == ["accord"]
+    assert "First estimate: SPIN2 + trajectory option + barrier delta-V." in html

@@ -153,13 +153,6 @@ def solve(
     occupant = occupant_range_in_background()
     try:
         problem = build_problem(spec)
-        if problem.structure.fixed_partner is not None and (report is not None or plot is not None):
-            option = "--plot" if plot is not None else "--report"
-            raise ValueError(
-                f"{option}: the scale diagram and the report draw two vehicles to rest; a case against "
-                f"a fixed object ({problem.vehicle_ids[problem.structure.fixed_partner]!r}) is solved "
-                "without them: leave out --plot and --report (invrecon impact --plot draws the impact)"
-            )
         if report is not None or plot is not None:
             from invrecon.report.fit import compile_in_background
 

@@ -275,7 +275,8 @@ class Crash3Estimate:
     converge (``trajectory_converged``), those of the closest rest it reached, which may be SPIN2's
     (``spin2_velocity``, ``spin2_yaw_rate``).
     ``condition_number`` is that of the approach directions (the momentum split), None against a
-    fixed partner (no momentum split).
+    fixed partner (no momentum split). Where ``separation_measured``, the separation velocities are
+    the case's measured ones (no SPIN2, no trajectory option: ``spin2_velocity`` holds them too).
     """
 
     impact_speed: np.ndarray
@@ -289,6 +290,7 @@ class Crash3Estimate:
     damage_delta_v: np.ndarray | None
     method: str
     condition_number: float | None
+    separation_measured: bool = False
 
 
 def crash3_estimate(problem: Problem) -> Crash3Estimate:
@@ -389,7 +391,8 @@ def _from_measured_separation(problem: Problem) -> Crash3Estimate:
     measured = np.concatenate([velocities, yaw_rates[:, None]], axis=1)
     method = f"measured separation velocities + {split}"
     none = np.zeros(2, int)
-    return _estimate(problem, speeds, velocities, yaw_rates, measured, none > 0, none, delta, method)
+    estimate = _estimate(problem, speeds, velocities, yaw_rates, measured, none > 0, none, delta, method)
+    return dataclasses.replace(estimate, separation_measured=True)
 
 
 def _estimate(

@@ -43,16 +43,13 @@ from invrecon.inverse.problem import (
     RESIDUAL_KINDS,
     Problem,
     Unknown,
-    impact_vehicles,
-    parameters,
     residual_parts,
 )
 from invrecon.inverse.result import Estimate, Result, active_residuals
-from invrecon.models.impact import ImpactVehicle
 from invrecon.report.crush_diagram import draw_crush
 from invrecon.report.fit import SolutionFit, solution_fit, solution_theta
-from invrecon.report.impact_diagram import COLOURS, draw_impact
-from invrecon.report.solve_diagram import ELLIPSE_95, draw_solution
+from invrecon.report.impact_diagram import COLOURS
+from invrecon.report.solve_diagram import ELLIPSE_95, draw_impact_at_solution, draw_solution
 from invrecon.report.svg import Tooltips, figure_svg
 from invrecon.report.units import UnitSystem
 from invrecon.units import SI_UNITS
@@ -359,6 +356,9 @@ def _impact_rows(problem: Problem, units: UnitSystem) -> list[Row]:
     positions = {v.id: v for v in problem.case.solve.vehicles}
     for k, entry in enumerate(impact.vehicles):
         i = problem.vehicle_ids.index(entry.id)
+        if i == problem.structure.fixed_partner:
+            rows.extend(_fixed_partner_rows(problem, units, k, entry))
+            continue
         at = positions[entry.id]
         rows.append(
             Row(
@@ -410,6 +410,30 @@ def _impact_rows(problem: Problem, units: UnitSystem) -> list[Row]:
     return rows
 
 
+def _fixed_partner_rows(problem: Problem, units: UnitSystem, k: int, entry) -> list[Row]:
+    """The fixed object of ``impact.vehicles[k]``: what it is, and where it is struck."""
+    spec = problem.case.fixed_object(entry.id)
+    path = f"objects[{problem.case.objects.index(spec)}]"
+    forward, right = entry.impact_centre
+    return [
+        Row(
+            f"{entry.id}: fixed object",
+            (Cell(f"{spec.kind.replace('_', ' ')}, immovable (infinite mass and yaw inertia)"),),
+            f"case file ({path})",
+        ),
+        Row(
+            f"{entry.id}: heading",
+            (_cell(units, "angle", entry.heading),),
+            f"case file (impact.vehicles[{k}].heading)",
+        ),
+        Row(
+            f"{entry.id}: impact centre (forward, right of its reference point)",
+            (Cell(f"{units.text('length', forward)}, {units.text('length', right)}"),),
+            f"case file (impact.vehicles[{k}].impact_centre)",
+        ),
+    ]
+
+
 def _evidence_rows(problem: Problem, units: UnitSystem) -> list[Row]:
     rows = []
     case = problem.case
@@ -449,7 +473,7 @@ def _evidence_rows(problem: Problem, units: UnitSystem) -> list[Row]:
             )
     if problem.crush_available:
         energies = np.asarray(problem.evidence.crush_energy)
-        for i, vid in enumerate(problem.vehicle_ids):
+        for i, vid in problem.moving:
             rows.append(
                 Row(
                     f"{vid}: CRASH3 crush energy of the profile",
@@ -460,7 +484,9 @@ def _evidence_rows(problem: Problem, units: UnitSystem) -> list[Row]:
             )
         rows.append(
             Row(
-                "crush energy of both profiles",
+                "crush energy of both profiles"
+                if len(problem.moving) == 2
+                else "crush energy of the profile",
                 (
                     _cell(units, "energy", float(np.sum(energies))),
                     _cell(units, "energy", float(problem.evidence.crush_sd)),
@@ -507,7 +533,7 @@ def _how(result: Result, estimate: Estimate | None, derived: bool) -> str:
 
 
 def _result_rows(problem: Problem, result: Result, units: UnitSystem) -> list[Row]:
-    vehicles = [result.vehicles[vid] for vid in problem.vehicle_ids]
+    vehicles = [result.vehicles[vid] for _, vid in problem.moving]
 
     def row(label: str, kind: str, pick, derived: bool = True) -> Row:
         estimates = [pick(v) for v in vehicles]
@@ -582,7 +608,7 @@ def _crash3_rows(problem: Problem, result: Result, units: UnitSystem) -> list[Ro
         return Row(label, cells, note)
 
     rows = []
-    for i, vid in enumerate(problem.vehicle_ids):
+    for i, vid in problem.moving:
         full = result.vehicles[vid]
         rows.append(
             row(
@@ -592,26 +618,31 @@ def _crash3_rows(problem: Problem, result: Result, units: UnitSystem) -> list[Ro
                 estimate.method,
             )
         )
-        spin2 = float(np.hypot(*estimate.spin2_velocity[i]))
-        iterations = int(estimate.trajectory_iterations[i])
-        note = f"SPIN2 {units.text('speed', spin2)}; trajectory option " + (
-            f"converged in {iterations} iterations"
-            if bool(estimate.trajectory_converged[i])
-            else f"did not converge in {iterations} iterations: its closest rest kept"
-        )
-        separation = full.separation.speed.value if full.separation is not None else None
         rows.append(
             row(
                 f"{vid}: separation speed",
                 float(np.hypot(*estimate.separation_velocity[i])),
-                separation,
-                note,
+                full.separation.speed.value if full.separation is not None else None,
+                _separation_note(estimate, i, units),
             )
         )
         if estimate.damage_delta_v is not None:
             note = "damage-only delta-V (seed 001, eqs. 35, 36, times 1 + e)"
             rows.append(row(f"{vid}: delta-V", float(estimate.damage_delta_v[i]), full.delta_v.value, note))
     return rows
+
+
+def _separation_note(estimate, i: int, units: UnitSystem) -> str:
+    """Where the crash3 estimate's separation velocity of vehicle ``i`` came from."""
+    if estimate.separation_measured:
+        return "measured (solve.vehicles[].separation), no SPIN2 or trajectory option"
+    spin2 = units.text("speed", float(np.hypot(*estimate.spin2_velocity[i])))
+    iterations = int(estimate.trajectory_iterations[i])
+    if bool(estimate.trajectory_converged[i]):
+        return f"SPIN2 {spin2}; trajectory option converged in {iterations} iterations"
+    return (
+        f"SPIN2 {spin2}; trajectory option did not converge in {iterations} iterations: its closest rest kept"
+    )
 
 
 def _fit_rows(problem: Problem, fit: SolutionFit, units: UnitSystem) -> list[Row]:
@@ -815,9 +846,7 @@ def _models(problem: Problem, result: Result, units: UnitSystem) -> list[str]:
         "casadi": (
             "Solver: IPOPT (CasADi) on the same objective with JAX's derivatives, from the crash3 estimate."
         ),
-        "crash3": (
-            "Method: the closed-form crash3 estimate alone (SPIN2, its trajectory option, linear momentum)."
-        ),
+        "crash3": "Method: the closed-form crash3 estimate alone.",
     }
     models.append(methods[result.method])
     if result.method != "crash3":
@@ -826,9 +855,9 @@ def _models(problem: Problem, result: Result, units: UnitSystem) -> list[str]:
             "weighted residuals, priors included) and the delta method for derived quantities."
         )
     if result.crash3 is not None:
-        models.append(
-            f"First estimate: {result.crash3.method} (condition number {result.crash3.condition_number:.3g})."
-        )
+        condition = result.crash3.condition_number
+        split = "" if condition is None else f" (condition number {condition:.3g})"
+        models.append(f"First estimate: {result.crash3.method}{split}.")
     return models
 
 
@@ -836,7 +865,7 @@ def _fixed(problem: Problem, units: UnitSystem) -> list[str]:
     """The inputs of the forward chain that are not unknowns, held at the case's values."""
     kinds = {(u.kind, u.vehicle) for u in problem.unknowns}
     fixed = []
-    for i, vid in enumerate(problem.vehicle_ids):
+    for i, vid in problem.moving:
         for kind, label, value, unit_kind in (
             ("mass", "mass", float(problem.known.mass[i]), "mass"),
             ("yaw_inertia", "yaw inertia", float(problem.known.yaw_inertia[i]), "yaw_inertia"),
@@ -875,24 +904,27 @@ def _fixed(problem: Problem, units: UnitSystem) -> list[str]:
 # Figures
 
 
-def _impact_vehicles(problem: Problem, theta: np.ndarray) -> tuple[ImpactVehicle, ImpactVehicle]:
-    return impact_vehicles(problem.known, parameters(problem.structure, problem.known, theta))
+def _trajectories_figure(problem: Problem, result: Result, fit: SolutionFit, units: UnitSystem) -> Figure:
+    """Both vehicles from impact along their fitted paths to rest (:func:`draw_solution`)."""
+    tips = Tooltips()
+    fig, ax = plt.subplots(figsize=(7.5, 7.5))
+    draw_solution(ax, problem, result, fit, units, tooltips=tips)
+    return Figure(
+        "trajectories",
+        "The trajectories to rest",
+        "Each vehicle from its position at impact (filled) along its fitted path, with its outline "
+        "every 0.5 s, to its fitted rest (solid outline) beside the measured rest (dashed) and the "
+        f"95 % region of the measured rest position (ellipse, {ELLIPSE_95:.2f} sd); SAE axes, x to "
+        "the right and y down the page. Hover over an outline for the time, speed and yaw rate.",
+        Markup(figure_svg(fig, "trajectories", tips, "Scale diagram of the trajectories to rest")),
+    )
 
 
 def _figures(problem: Problem, result: Result, fit: SolutionFit, units: UnitSystem) -> list[Figure]:
     figures = []
     tips = Tooltips()
     fig, ax = plt.subplots(figsize=(7.0, 6.0))
-    draw_impact(
-        ax,
-        problem.case,
-        _impact_vehicles(problem, fit.theta),
-        float(problem.known.crush_plane_angle),
-        fit.impact,
-        units,
-        momentum=True,
-        tooltips=tips,
-    )
+    draw_impact_at_solution(ax, problem, fit, units, tooltips=tips)
     at = (
         "the solution"
         if result.method != "crash3"
@@ -909,23 +941,9 @@ def _figures(problem: Problem, result: Result, fit: SolutionFit, units: UnitSyst
             Markup(figure_svg(fig, "impact", tips, "Scale diagram of the impact configuration")),
         )
     )
-    tips = Tooltips()
-    fig, ax = plt.subplots(figsize=(7.5, 7.5))
-    draw_solution(ax, problem, result, fit, units, tooltips=tips)
-    figures.append(
-        Figure(
-            "trajectories",
-            "The trajectories to rest",
-            "Each vehicle from its position at impact (filled) along its fitted path, with its outline "
-            "every 0.5 s, to its fitted rest (solid outline) beside the measured rest (dashed) and the "
-            f"95 % region of the measured rest position (ellipse, {ELLIPSE_95:.2f} sd); SAE axes, x to "
-            "the right and y down the page. Hover over an outline for the time, speed and yaw rate.",
-            Markup(figure_svg(fig, "trajectories", tips, "Scale diagram of the trajectories to rest")),
-        )
-    )
-    crushed = [
-        (i, vid) for i, vid in enumerate(problem.vehicle_ids) if problem.case.vehicle(vid).crush is not None
-    ]
+    if problem.structure.trajectories:  # without rest evidence the chain ends at separation
+        figures.append(_trajectories_figure(problem, result, fit, units))
+    crushed = [(i, vid) for i, vid in problem.moving if problem.case.vehicle(vid).crush is not None]
     if crushed:
         tips = Tooltips()
         fig, axes = plt.subplots(1, len(crushed), figsize=(3.6 * len(crushed), 5.0), squeeze=False)
@@ -1011,7 +1029,7 @@ def render_report(
         "generated": datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%d %H:%M UTC"),
         "status": _status(result),
         "result": result,
-        "vehicle_ids": problem.vehicle_ids,
+        "vehicle_ids": [vid for _, vid in problem.moving],
         "vehicles": vehicles,
         "scene": _scene_rows(problem, units),
         "impact": _impact_rows(problem, units),

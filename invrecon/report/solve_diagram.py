@@ -13,10 +13,11 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.patches import Ellipse
 
+from invrecon.inverse.problem import impact_vehicles, parameters
 from invrecon.models.geometry import rotate
 from invrecon.report.diagram import OUTLINE_INTERVAL, body_outline, nose, vehicle_corners
 from invrecon.report.fit import SolutionFit, solution_fit, solution_theta
-from invrecon.report.impact_diagram import COLOURS
+from invrecon.report.impact_diagram import COLOURS, draw_impact
 from invrecon.report.svg import Tooltips
 from invrecon.report.units import SI, UnitSystem
 
@@ -48,7 +49,7 @@ def draw_solution(
     length = units.unit("length").size
     tip = tooltips.add if tooltips is not None else (lambda artist, text: artist)
     every = max(1, round(OUTLINE_INTERVAL / problem.structure.settings.dt))
-    for i, vid in enumerate(problem.vehicle_ids):
+    for i, vid in problem.moving:  # a fixed partner is drawn in the impact figure
         colour = COLOURS[i]
         spec = problem.case.vehicle(vid)
         corners = vehicle_corners(spec)
@@ -112,16 +113,31 @@ def draw_solution(
     ax.legend(loc="best", fontsize=7)
 
 
+def draw_impact_at_solution(
+    ax: Axes, problem, fit: SolutionFit, units: UnitSystem, tooltips: Tooltips | None = None
+) -> None:
+    """Both vehicles at impact at the solution ``fit``: outlines, impact centre, crush plane, each
+    vehicle's momentum before the impact, the impulse and the delta-V vectors."""
+    vehicles = impact_vehicles(problem.known, parameters(problem.structure, problem.known, fit.theta))
+    angle = float(problem.known.crush_plane_angle)
+    draw_impact(ax, problem.case, vehicles, angle, fit.impact, units, momentum=True, tooltips=tooltips)
+
+
 def _place(units: UnitSystem, x: float, y: float, heading: float) -> str:
     """A position and heading as text: ``x 34.85 ft, y -132.47 ft, heading -995.1 deg``."""
     return f"x {units.text('length', x)}, y {units.text('length', y)}, heading {units.text('angle', heading)}"
 
 
 def plot_solution(problem, result, path: str | Path, units: UnitSystem = SI) -> None:
-    """Draw the reconstruction (:func:`draw_solution`) to ``path``, lengths in ``units``."""
+    """Draw the reconstruction (:func:`draw_solution`) to ``path``, lengths in ``units``; a case
+    without rest evidence has no paths to rest, and its drawing is the impact configuration at the
+    solution (:func:`invrecon.report.impact_diagram.draw_impact`)."""
     fit = solution_fit(problem, solution_theta(problem, result))
     figure, axes = plt.subplots(figsize=(8, 8))
-    draw_solution(axes, problem, result, fit, units)
+    if problem.structure.trajectories:
+        draw_solution(axes, problem, result, fit, units)
+    else:
+        draw_impact_at_solution(axes, problem, fit, units)
     axes.set_title(f"{problem.case.name or 'Reconstruction'} ({result.method})", fontsize=9)
     figure.tight_layout()
     figure.savefig(path, dpi=150)
