@@ -220,6 +220,7 @@ def test_a_case_without_rest_evidence_has_its_report_and_plot(tmp_path):
     assert plot.stat().st_size > 10_000
     html = out.read_text(encoding="utf-8")
     assert "The impact configuration" in html and "The trajectories to rest" not in html
+    assert "from the crash3 first estimate and 1 further start(s) (a Sobol screening of the speeds)" in html
     crash3 = _table(html, "crash3-table")
     assert crash3.count("measured (solve.vehicles[].separation), no SPIN2 or trajectory option") == 2
     assert "trajectory option" not in crash3.replace("no SPIN2 or trajectory option", "")

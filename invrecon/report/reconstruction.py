@@ -837,15 +837,16 @@ def _models(problem: Problem, result: Result, units: UnitSystem) -> list[str]:
             "scale, against the impact's normal energy loss, with an sd of "
             f"{problem.case.solve.crush_energy_sd:.0%} of the profiles' energy."
         )
+    start = "the crash3 first estimate" if result.crash3 is not None else "the case's speeds ([impact])"
+    seeds = "a Sobol screening of the speeds"
+    if problem.structure.trajectories:
+        seeds = "other turn counts of the rest headings, " + seeds
     methods = {
         "optax": (
-            f"Solver: optax Adam steps then Levenberg-Marquardt, from the crash3 first estimate and "
-            f"{problem.case.solve.starts - 1} further start(s) (other turn counts of the rest headings, "
-            "a Sobol screening of the speeds); the best optimum is reported."
+            f"Solver: optax Adam steps then Levenberg-Marquardt, from {start} and "
+            f"{problem.case.solve.starts - 1} further start(s) ({seeds}); the best optimum is reported."
         ),
-        "casadi": (
-            "Solver: IPOPT (CasADi) on the same objective with JAX's derivatives, from the crash3 estimate."
-        ),
+        "casadi": f"Solver: IPOPT (CasADi) on the same objective with JAX's derivatives, from {start}.",
         "crash3": "Method: the closed-form crash3 estimate alone.",
     }
     models.append(methods[result.method])
