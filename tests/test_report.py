@@ -221,6 +221,11 @@ def test_a_case_without_rest_evidence_has_its_report_and_plot(tmp_path):
     html = out.read_text(encoding="utf-8")
     assert "The impact configuration" in html and "The trajectories to rest" not in html
     assert "from the crash3 first estimate and 1 further start(s) (a Sobol screening of the speeds)" in html
+    # The arrows carry their hover texts (an annotation's arrow is drawn apart from its empty text).
+    titles = re.findall(r"<title>([^<]*)</title>", html)
+    assert any(t.startswith("v1: delta-V") for t in titles) and any(
+        t.startswith("impulse on v1") for t in titles
+    )
     crash3 = _table(html, "crash3-table")
     assert crash3.count("measured (solve.vehicles[].separation), no SPIN2 or trajectory option") == 2
     assert "trajectory option" not in crash3.replace("no SPIN2 or trajectory option", "")
@@ -238,3 +243,5 @@ def test_a_case_against_a_fixed_pole_has_its_report(tmp_path):
     header = re.search(r'<table id="results-table">\s*<thead>(.*?)</thead>', html, flags=re.S).group(1)
     assert re.findall(r'<th class="vehicle">(.*?)</th>', header) == ["accord"]
     assert "First estimate: SPIN2 + trajectory option + barrier delta-V." in html
+    svg = re.search(r'<svg[^>]*aria-label="Scale diagram of the trajectories to rest".*?</svg>', html, re.S)
+    assert "<title>pole: fixed pole, diameter" in svg.group(0)  # drawn where the vehicle strikes it

@@ -68,7 +68,7 @@ def draw_impact(
         colour = COLOURS[i]
         item = spec.fixed_object(entry.id)
         if item is not None:
-            _draw_fixed_object(ax, item, cgs[i], float(vehicle.heading), colour, units, tip)
+            draw_fixed_object(ax, item, cgs[i], float(vehicle.heading), colour, units, tip)
             continue
         corners = vehicle_corners(spec.vehicle(entry.id))
         outline = body_outline(corners, *cgs[i], vehicle.heading) / length
@@ -133,7 +133,7 @@ def draw_impact(
     ax.legend(loc="best", fontsize="small")
 
 
-def _draw_fixed_object(ax: Axes, item, reference: np.ndarray, heading: float, colour, units, tip) -> None:
+def draw_fixed_object(ax: Axes, item, reference: np.ndarray, heading: float, colour, units, tip) -> None:
     """A fixed object at its reference point: a pole as a circle of its diameter, a rigid barrier as
     its face (normal to ``heading``, the face's outward normal) hatched on the side away from it."""
     length = units.unit("length").size

@@ -17,7 +17,7 @@ from invrecon.inverse.problem import impact_vehicles, parameters
 from invrecon.models.geometry import rotate
 from invrecon.report.diagram import OUTLINE_INTERVAL, body_outline, nose, vehicle_corners
 from invrecon.report.fit import SolutionFit, solution_fit, solution_theta
-from invrecon.report.impact_diagram import COLOURS, draw_impact
+from invrecon.report.impact_diagram import COLOURS, draw_fixed_object, draw_impact
 from invrecon.report.svg import Tooltips
 from invrecon.report.units import SI, UnitSystem
 
@@ -49,7 +49,9 @@ def draw_solution(
     length = units.unit("length").size
     tip = tooltips.add if tooltips is not None else (lambda artist, text: artist)
     every = max(1, round(OUTLINE_INTERVAL / problem.structure.settings.dt))
-    for i, vid in problem.moving:  # a fixed partner is drawn in the impact figure
+    if problem.structure.fixed_partner is not None:
+        _draw_fixed_partner(ax, problem, fit, units, tip)
+    for i, vid in problem.moving:
         colour = COLOURS[i]
         spec = problem.case.vehicle(vid)
         corners = vehicle_corners(spec)
@@ -96,6 +98,7 @@ def draw_solution(
         v = result.vehicles[vid]
         dv = np.asarray(rotate(heading, np.array([v.delta_v_longitudinal.value, v.delta_v_lateral.value])))
         end = (x0 + DELTA_V_ARROW_SCALE * dv[0]) / length, (y0 + DELTA_V_ARROW_SCALE * dv[1]) / length
+        ax.plot(*end, alpha=0.0)  # arrows do not autoscale
         arrow = ax.annotate(
             "",
             xy=end,
@@ -111,6 +114,20 @@ def draw_solution(
     ax.set_ylabel(f"y ({units.label('length')}, SAE: down the page)")
     ax.grid(True, lw=0.3)
     ax.legend(loc="best", fontsize=7)
+
+
+def _draw_fixed_partner(ax: Axes, problem, fit: SolutionFit, units: UnitSystem, tip) -> None:
+    """The fixed object where the vehicle strikes it: its reference point is the impact centre less
+    the object's own impact centre (as :func:`invrecon.report.impact_diagram.draw_impact` places it)."""
+    fixed = problem.structure.fixed_partner
+    (moving, _), entry = problem.moving[0], problem.case.impact.vehicles[fixed]
+    bodies = impact_vehicles(problem.known, parameters(problem.structure, problem.known, fit.theta))
+    centre = np.asarray(problem.known.position[moving]) + np.asarray(
+        rotate(bodies[moving].heading, bodies[moving].impact_centre)
+    )
+    reference = centre - np.asarray(rotate(bodies[fixed].heading, bodies[fixed].impact_centre))
+    item = problem.case.fixed_object(entry.id)
+    draw_fixed_object(ax, item, reference, float(bodies[fixed].heading), COLOURS[fixed], units, tip)
 
 
 def draw_impact_at_solution(

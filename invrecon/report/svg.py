@@ -19,6 +19,7 @@ import matplotlib.pyplot as plt
 from markupsafe import escape
 from matplotlib.artist import Artist
 from matplotlib.figure import Figure
+from matplotlib.text import Annotation
 
 
 class Tooltips:
@@ -28,9 +29,12 @@ class Tooltips:
         self.texts: dict[str, str] = {}
 
     def add(self, artist: Artist, text: str) -> Artist:
-        """Give ``artist`` the tooltip ``text`` (plain text; it is escaped when written)."""
+        """Give ``artist`` the tooltip ``text`` (plain text; it is escaped when written). An arrow
+        (an :class:`~matplotlib.text.Annotation` with an arrow) takes it on the arrow itself, which is
+        drawn apart from the annotation's text."""
         gid = f"tip{len(self.texts)}"
-        artist.set_gid(gid)
+        arrow = artist.arrow_patch if isinstance(artist, Annotation) else None
+        (arrow if arrow is not None else artist).set_gid(gid)
         self.texts[gid] = text
         return artist
 
