@@ -119,14 +119,13 @@ def draw_solution(
 def _draw_fixed_partner(ax: Axes, problem, fit: SolutionFit, units: UnitSystem, tip) -> None:
     """The fixed object where the vehicle strikes it: its reference point is the impact centre less
     the object's own impact centre (as :func:`invrecon.report.impact_diagram.draw_impact` places it)."""
-    fixed = problem.structure.fixed_partner
-    (moving, _), entry = problem.moving[0], problem.case.impact.vehicles[fixed]
+    fixed, ((moving, _),) = problem.structure.fixed_partner, problem.moving
     bodies = impact_vehicles(problem.known, parameters(problem.structure, problem.known, fit.theta))
     centre = np.asarray(problem.known.position[moving]) + np.asarray(
         rotate(bodies[moving].heading, bodies[moving].impact_centre)
     )
     reference = centre - np.asarray(rotate(bodies[fixed].heading, bodies[fixed].impact_centre))
-    item = problem.case.fixed_object(entry.id)
+    item = problem.case.fixed_object(problem.vehicle_ids[fixed])
     draw_fixed_object(ax, item, reference, float(bodies[fixed].heading), COLOURS[fixed], units, tip)
 
 
