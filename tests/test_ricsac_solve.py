@@ -8,10 +8,16 @@ and checks its figures against those printed there, and the claims the text make
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 from pathlib import Path
 
+import numpy as np
 import pytest
+
+from invrecon.case import load_case
+from invrecon.inverse import build_problem, solve_problem
+from invrecon.inverse.result import _crash3_result
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -90,9 +96,6 @@ def test_the_standing_cars_are_found_standing_or_nearly(figures):
 
 
 def _crash3(test: int):
-    from invrecon.case import load_case
-    from invrecon.inverse import build_problem, solve_problem
-
     problem = build_problem(load_case(ROOT / "cases" / f"ricsac_0{test}.toml"))
     return problem, solve_problem(problem, method="crash3")
 
@@ -110,12 +113,6 @@ def test_a_closed_form_speed_against_the_approach_direction_is_no_answer_and_say
 
 
 def test_a_closed_form_that_finds_a_car_standing_is_an_answer():
-    import dataclasses
-
-    import numpy as np
-
-    from invrecon.inverse.result import _crash3_result
-
     problem, result = _crash3(4)
     standing = dataclasses.replace(result.crash3, impact_speed=np.array([16.69, 0.0]))
     assert _crash3_result(problem, standing).converged

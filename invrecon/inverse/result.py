@@ -717,12 +717,12 @@ _unrotate = jax.jit(unrotate)
 
 def _inadmissible_speeds(problem: Problem, estimate: Crash3Estimate) -> list[str]:
     """Why the closed form's impact speeds are no answer, one line per moving vehicle whose speed is
-    negative (against its approach direction; 0 is a standing vehicle). The closed form knows no
-    bounds; the full solve keeps each speed within ``solve.speed_bounds``."""
+    negative (against its approach direction; 0 is a standing vehicle) or not a number. The closed
+    form knows no bounds; the full solve keeps each speed within ``solve.speed_bounds``."""
     lines = []
     for i, vid in problem.moving:
         speed = float(estimate.impact_speed[i])
-        if speed < 0.0:
+        if not speed >= 0.0:
             lines.append(
                 f"{vid}'s impact speed is {speed:.3g} m/s, against its approach direction (a speed is "
                 "at least 0; the full solve, the default method, keeps it within solve.speed_bounds)"
