@@ -240,6 +240,7 @@ def test_a_case_against_a_fixed_pole_has_its_report(tmp_path):
     assert result.exit_code == 0, result.output
     html = out.read_text(encoding="utf-8")
     assert "pole: fixed object" in html and "pole, immovable" in html
+    assert "The vehicle at impact and the fixed pole it strikes, to scale" in html
     header = re.search(r'<table id="results-table">\s*<thead>(.*?)</thead>', html, flags=re.S).group(1)
     assert re.findall(r'<th class="vehicle">(.*?)</th>', header) == ["accord"]
     assert "First estimate: SPIN2 + trajectory option + barrier delta-V." in html

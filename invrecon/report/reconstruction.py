@@ -921,6 +921,14 @@ def _trajectories_figure(problem: Problem, result: Result, fit: SolutionFit, uni
     )
 
 
+def _at_impact(problem: Problem) -> str:
+    """What the impact figure shows: both vehicles, or the vehicle and the fixed object it strikes."""
+    if problem.structure.fixed_partner is None:
+        return "Both vehicles at impact"
+    kind = problem.case.fixed_object(problem.vehicle_ids[problem.structure.fixed_partner]).kind
+    return f"The vehicle at impact and the fixed {kind.replace('_', ' ')} it strikes"
+
+
 def _figures(problem: Problem, result: Result, fit: SolutionFit, units: UnitSystem) -> list[Figure]:
     figures = []
     tips = Tooltips()
@@ -935,7 +943,7 @@ def _figures(problem: Problem, result: Result, fit: SolutionFit, units: UnitSyst
         Figure(
             "impact",
             "The impact configuration",
-            f"Both vehicles at impact, to scale, at {at}: outlines (dotted: the forward axis), centres of "
+            f"{_at_impact(problem)}, to scale, at {at}: outlines (dotted: the forward axis), centres of "
             "mass (+), the impact centre and the crush plane, each vehicle's momentum before the impact "
             "(dashed) and the impulse on the first vehicle on one scale, and the delta-V vectors; SAE "
             "axes, x to the right and y down the page. Hover over an element for its value.",
