@@ -418,7 +418,7 @@ def _fixed_partner_rows(problem: Problem, units: UnitSystem, k: int, entry) -> l
     return [
         Row(
             f"{entry.id}: fixed object",
-            (Cell(f"{spec.kind.replace('_', ' ')}, immovable (infinite mass and yaw inertia)"),),
+            (Cell(f"{_object_kind(spec)}, immovable (infinite mass and yaw inertia)"),),
             f"case file ({path})",
         ),
         Row(
@@ -906,7 +906,7 @@ def _fixed(problem: Problem, units: UnitSystem) -> list[str]:
 
 
 def _trajectories_figure(problem: Problem, result: Result, fit: SolutionFit, units: UnitSystem) -> Figure:
-    """Both vehicles from impact along their fitted paths to rest (:func:`draw_solution`)."""
+    """Each moving vehicle from impact along its fitted path to rest (:func:`draw_solution`)."""
     tips = Tooltips()
     fig, ax = plt.subplots(figsize=(7.5, 7.5))
     draw_solution(ax, problem, result, fit, units, tooltips=tips)
@@ -925,8 +925,13 @@ def _at_impact(problem: Problem) -> str:
     """What the impact figure shows: both vehicles, or the vehicle and the fixed object it strikes."""
     if problem.structure.fixed_partner is None:
         return "Both vehicles at impact"
-    kind = problem.case.fixed_object(problem.vehicle_ids[problem.structure.fixed_partner]).kind
-    return f"The vehicle at impact and the fixed {kind.replace('_', ' ')} it strikes"
+    item = problem.case.fixed_object(problem.vehicle_ids[problem.structure.fixed_partner])
+    return f"The vehicle at impact and the fixed {_object_kind(item)} it strikes"
+
+
+def _object_kind(item) -> str:
+    """A fixed object's kind in words: ``rigid barrier``, ``pole``."""
+    return item.kind.replace("_", " ")
 
 
 def _figures(problem: Problem, result: Result, fit: SolutionFit, units: UnitSystem) -> list[Figure]:

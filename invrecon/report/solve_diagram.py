@@ -120,7 +120,7 @@ def _draw_fixed_partner(ax: Axes, problem, fit: SolutionFit, units: UnitSystem, 
     """The fixed object where the vehicle strikes it: its reference point is the impact centre less
     the object's own impact centre (as :func:`invrecon.report.impact_diagram.draw_impact` places it)."""
     fixed, ((moving, _),) = problem.structure.fixed_partner, problem.moving
-    bodies = impact_vehicles(problem.known, parameters(problem.structure, problem.known, fit.theta))
+    bodies = _impact_bodies(problem, fit)
     centre = np.asarray(problem.known.position[moving]) + np.asarray(
         rotate(bodies[moving].heading, bodies[moving].impact_centre)
     )
@@ -134,9 +134,14 @@ def draw_impact_at_solution(
 ) -> None:
     """Both vehicles at impact at the solution ``fit``: outlines, impact centre, crush plane, each
     vehicle's momentum before the impact, the impulse and the delta-V vectors."""
-    vehicles = impact_vehicles(problem.known, parameters(problem.structure, problem.known, fit.theta))
     angle = float(problem.known.crush_plane_angle)
-    draw_impact(ax, problem.case, vehicles, angle, fit.impact, units, momentum=True, tooltips=tooltips)
+    bodies = _impact_bodies(problem, fit)
+    draw_impact(ax, problem.case, bodies, angle, fit.impact, units, momentum=True, tooltips=tooltips)
+
+
+def _impact_bodies(problem, fit: SolutionFit):
+    """The two bodies of the planar impact at the solution ``fit`` (the unknowns set in them)."""
+    return impact_vehicles(problem.known, parameters(problem.structure, problem.known, fit.theta))
 
 
 def _place(units: UnitSystem, x: float, y: float, heading: float) -> str:
