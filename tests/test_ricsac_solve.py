@@ -17,7 +17,7 @@ import pytest
 
 from invrecon.case import load_case
 from invrecon.inverse import build_problem, solve_problem
-from invrecon.inverse.result import _crash3_result
+from invrecon.inverse.result import Z95, _crash3_result
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -93,6 +93,22 @@ def test_the_standing_cars_are_found_standing_or_nearly(figures):
     for test, speed in figures["standing"]:
         assert speed.lo <= 0.0 <= speed.hi, test
         assert speed.value < (1.5 if test == 3 else 0.1), test
+
+
+def test_a_standing_car_at_its_bound_has_its_interval_cut_there_and_says_so(figures):
+    # Test 4's struck car: the optimum holds its speed at the lower bound 0 (speed_bounds from 0 m/s);
+    # the Laplace interval, -+1.96 sd about 0, is cut at 0, and the result says the bound sets it.
+    result = solve_problem(build_problem(load_case(ROOT / "cases" / "ricsac_04.toml")))
+    for speed in (result.vehicles["v2"].impact_speed, result.unknowns["speed.v2"]):
+        assert abs(speed.value) <= 1e-12
+        assert speed.lo == 0.0
+        assert speed.sd > 1.0
+        assert speed.hi == pytest.approx(speed.value + Z95 * speed.sd, rel=1e-12)
+    at_bound = [w for w in result.warnings if " bound, " in w]
+    assert len(at_bound) == 1
+    assert at_bound[0].startswith("speed.v2 is at its lower bound, 0 m/s (flat between solve.vehicles[]")
+    moving = result.vehicles["v1"].impact_speed
+    assert moving.hi - moving.value == pytest.approx(moving.value - moving.lo, rel=1e-9)
 
 
 def _crash3(test: int):

@@ -121,11 +121,12 @@ def test_skid_start_speed_from_the_impact_speed(data):
     problem = build_problem(parse_case(d, "skid"))
 
     v, sd_v = 20.0, 0.5
-    estimate = skid_start_speed(problem, "accord", Estimate(v, v - Z95 * sd_v, v + Z95 * sd_v))
+    estimate = skid_start_speed(problem, "accord", Estimate(v, v - Z95 * sd_v, v + Z95 * sd_v, sd_v))
     distance = 40 * FOOT
     v0 = math.sqrt(v**2 + 2 * 0.7 * STANDARD_GRAVITY * distance)
     assert estimate.value == pytest.approx(v0, rel=1e-12)
     sd = math.hypot(v * sd_v, STANDARD_GRAVITY * distance * 0.05) / v0
+    assert estimate.sd == pytest.approx(sd, rel=1e-9)
     assert (estimate.hi - estimate.lo) / 2 == pytest.approx(Z95 * sd, rel=1e-9)
     assert skid_start_speed(problem, "crown_victoria", Estimate(v)) is None
 

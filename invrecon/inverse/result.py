@@ -24,6 +24,7 @@ import numpy as np
 from scipy.special import chdtrc
 
 from invrecon.autodiff import forward_jacobian
+from invrecon.case.solve import UNKNOWN_KINDS
 from invrecon.config import solve_threads
 from invrecon.inverse.crash3 import Crash3Estimate, crash3_estimate, crash3_estimates, turn_variants
 from invrecon.inverse.export_cache import exported_call, prefetch
@@ -54,6 +55,10 @@ Z95 = 1.959963984540054
 UNDETERMINED_CURVATURE = 1e-2
 """A scaled-Hessian eigenvalue below this (information below 1 % of a prior of the unknown's typical
 size) marks a combination of unknowns the evidence does not determine."""
+
+BOUND_TOLERANCE = 1e-6
+"""An unknown within this many of its typical uncertainties (``Problem.scale``) of a bound is at it
+(the search projects onto the bounds; IPOPT stops a little inside them)."""
 
 DISTINCT_BASIN = 0.05
 """Two optima are distinct basins when an impact speed differs by more than this fraction."""
@@ -90,11 +95,17 @@ start's: from points that fit far worse, the narrow valleys of the rest position
 
 @dataclasses.dataclass(frozen=True)
 class Estimate:
-    """A value with its 95 % interval (SI); ``lo``/``hi`` are None where no interval exists."""
+    """A value with its 95 % interval (SI); ``lo``/``hi`` are None where no interval exists.
+
+    ``sd`` is the standard deviation behind the interval (the Laplace approximation's, for the solve):
+    the interval is ``value -+ Z95 * sd``, cut at the bounds the quantity cannot pass (an unknown's
+    search bounds; zero for a speed, a delta-V or an EES), so it is not always symmetric.
+    """
 
     value: float
     lo: float | None = None
     hi: float | None = None
+    sd: float | None = None
 
     def as_dict(self, factor: float = 1.0) -> dict[str, float | None]:
         scale = lambda v: None if v is None else float(v) * factor  # noqa: E731
@@ -280,20 +291,66 @@ def laplace_covariance(problem: Problem, jacobian: np.ndarray) -> tuple[np.ndarr
     return cov, warnings
 
 
-def _estimates(values, cov, jacobian=None):
-    """Values with 95 % intervals (the delta method through ``jacobian`` for derived quantities).
+def _estimates(values, cov, lower, upper, jacobian=None):
+    """Values with 95 % intervals (the delta method through ``jacobian`` for derived quantities), each
+    cut at its bounds ``lower``, ``upper`` (:class:`Estimate`).
 
     A derived quantity that no unknown moves (an EES from a crush profile whose stiffness is not an
     unknown) gets no interval: its uncertainty lies outside the problem, not at zero.
+
+    The Laplace approximation is a normal about the optimum; the quantity cannot lie beyond its bounds,
+    so the interval is that normal's cut there. At a bound (a standing car's speed at 0) the cut
+    interval ``[0, Z95 sd]`` is the 95 % interval of the normal truncated at its centre; near one it
+    holds more than 95 % of the truncated normal's mass.
     """
     values = np.asarray(values)
     moved = np.ones(len(values), bool) if jacobian is None else np.any(np.asarray(jacobian) != 0.0, axis=1)
     cov = cov if jacobian is None else jacobian @ cov @ jacobian.T
     sd = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    lo = np.maximum(values - Z95 * sd, lower)
+    hi = np.minimum(values + Z95 * sd, upper)
     return [
-        Estimate(float(v), float(v - Z95 * s), float(v + Z95 * s)) if m else Estimate(float(v))
-        for v, s, m in zip(values, sd, moved, strict=True)
+        Estimate(float(v), float(a), float(b), float(s)) if m else Estimate(float(v))
+        for v, a, b, s, m in zip(values, lo, hi, sd, moved, strict=True)
     ]
+
+
+def _derived_bounds(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
+    """The bounds of :func:`_derived`'s quantities (:data:`_DERIVED`, two vehicles each): zero below a
+    speed, a delta-V, an EES and a separation speed, and an unknown impact speed's search bounds."""
+    lower = np.full(2 * len(_DERIVED), -np.inf)
+    upper = np.full(2 * len(_DERIVED), np.inf)
+    for name in ("speed", "delta_v", "ees", "separation"):
+        k = 2 * _DERIVED.index(name)
+        lower[k : k + 2] = 0.0
+    for j, unknown in enumerate(problem.unknowns):
+        if unknown.kind == SPEED_KIND:
+            lower[unknown.vehicle] = max(0.0, float(problem.lower[j]))
+            upper[unknown.vehicle] = float(problem.upper[j])
+    return lower, upper
+
+
+def _at_bound_warnings(problem: Problem, theta: np.ndarray) -> list[str]:
+    """A warning for each unknown the optimum holds at one of its bounds: the estimate is then the
+    bound's, not the evidence's, and its interval is cut there."""
+    warnings = []
+    lower, upper, scale = (np.asarray(a, float) for a in (problem.lower, problem.upper, problem.scale))
+    for j, unknown in enumerate(problem.unknowns):
+        for side, bound in (("lower", lower[j]), ("upper", upper[j])):
+            if np.isfinite(bound) and abs(float(theta[j]) - bound) <= BOUND_TOLERANCE * scale[j]:
+                warnings.append(
+                    f"{unknown.name} is at its {side} bound, {bound:.4g}{_si_unit(unknown.kind)} "
+                    f"({unknown.source}): the optimum lies on it, so the estimate is the bound's and "
+                    "its interval is cut there"
+                )
+    return warnings
+
+
+def _si_unit(kind: str) -> str:
+    """`` m/s`` for a speed (the unit of :data:`~invrecon.case.solve.UNKNOWN_KINDS`); none for a
+    dimensionless kind."""
+    unit = UNKNOWN_KINDS[kind].rsplit("[", 1)[1].rstrip("]")
+    return "" if unit == "-" else f" {unit}"
 
 
 def solve_problem(problem: Problem, method: str = "optax") -> Result:
@@ -612,7 +669,7 @@ def _assemble(problem, method, ok, message, theta, objective, basins, estimate, 
         exported_call(_at_optimum, (problem.structure,), problem.known, problem.evidence, np.asarray(theta))
     )
     cov, warnings = laplace_covariance(problem, jacobian)
-    derived = _estimates(np.asarray(values), cov, np.asarray(G))
+    derived = _estimates(np.asarray(values), cov, *_derived_bounds(problem), np.asarray(G))
     per = {name: derived[2 * k : 2 * k + 2] for k, name in enumerate(_DERIVED)}
     residual_map = _active_residual_map(problem, r)
     large = _large(residual_map)
@@ -628,7 +685,8 @@ def _assemble(problem, method, ok, message, theta, objective, basins, estimate, 
         )
     if not bool(np.all(np.asarray(prediction.stopped))):
         warnings.append("a vehicle did not come to rest within simulation.max_time")
-    unknowns = dict(zip(problem.names, _estimates(theta, cov), strict=True))
+    warnings.extend(_at_bound_warnings(problem, np.asarray(theta)))
+    unknowns = dict(zip(problem.names, _estimates(theta, cov, problem.lower, problem.upper), strict=True))
     vehicles = {}
     for i, vid in problem.moving:
         spec = problem.case.vehicle(vid)
@@ -675,7 +733,7 @@ def skid_start_speed(problem: Problem, vehicle_id: str, impact_speed: Estimate) 
     """The speed at the start of a vehicle's pre-impact skid marks, with its 95 % interval.
 
     ``v_0 = sqrt(v^2 + 2 f g d)`` (work-energy over the skid length d at drag factor f); the
-    interval adds, by the delta method, the impact speed's uncertainty (from its interval) and the
+    interval adds, by the delta method, the impact speed's uncertainty (its ``sd``) and the
     sds of d and f given with the marks. None where the case gives no skid marks.
     """
     skid = next(v.skid for v in problem.case.solve.vehicles if v.id == vehicle_id)
@@ -683,14 +741,13 @@ def skid_start_speed(problem: Problem, vehicle_id: str, impact_speed: Estimate) 
         return None
     v, f, d = impact_speed.value, skid.drag_factor, skid.length
     v0 = math.sqrt(v**2 + 2.0 * f * STANDARD_GRAVITY * d)
-    if impact_speed.lo is None:
+    if impact_speed.sd is None:
         return Estimate(v0)
-    sd_v = (impact_speed.hi - impact_speed.lo) / (2.0 * Z95)
     sd = math.hypot(
-        v * sd_v, STANDARD_GRAVITY * d * skid.drag_factor_sd, STANDARD_GRAVITY * f * skid.length_sd
+        v * impact_speed.sd, STANDARD_GRAVITY * d * skid.drag_factor_sd, STANDARD_GRAVITY * f * skid.length_sd
     )
     sd /= v0
-    return Estimate(v0, v0 - Z95 * sd, v0 + Z95 * sd)
+    return Estimate(v0, max(v0 - Z95 * sd, 0.0), v0 + Z95 * sd, sd)
 
 
 def active_residuals(problem: Problem) -> list[bool]:

@@ -5,10 +5,14 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from invrecon.uncertainty.doe import Design, ResponseAnalysis
+
+if TYPE_CHECKING:
+    from invrecon.inverse.result import Estimate
 
 
 def plot_effects(
@@ -116,7 +120,7 @@ def plot_sweep(
 def plot_posterior(
     values: Mapping[str, np.ndarray],
     weights: np.ndarray,
-    laplace: Mapping[str, tuple[float, float | None, float | None]],
+    laplace: Mapping[str, Estimate],
     path: str | Path,
     display: Mapping[str, tuple[str, float]] | None = None,
     pair: tuple[str, str] | None = None,
@@ -129,16 +133,16 @@ def plot_posterior(
     :mod:`invrecon.uncertainty.sampling`, whose weights are equal).
 
     ``values`` are the quantities at each draw, ``weights`` the draws' normalised weights (equal for
-    NUTS), ``laplace`` each quantity's ``(value, lo, hi)`` of the solve (``lo``/``hi`` None where it
-    has no interval). ``display`` gives a quantity's axis label and the size of its display unit in
-    its own unit, as for :func:`plot_effects`. The scatter shows 1,000 draws resampled by weight.
+    NUTS), ``laplace`` each quantity's :class:`~invrecon.inverse.result.Estimate` of the solve (its
+    normal drawn from ``value`` and ``sd``, its interval at ``lo``, ``hi``; none where it has no
+    ``sd``). ``display`` gives a quantity's axis label and the size of its display unit in its own
+    unit, as for :func:`plot_effects`. The scatter shows 1,000 draws resampled by weight.
     """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from invrecon.inverse.result import Z95
     from invrecon.uncertainty.posterior import weighted_quantiles
 
     names = list(values)
@@ -155,13 +159,13 @@ def plot_posterior(
         ax.hist(v, bins=bins, weights=weights, density=True, color="tab:blue", alpha=0.7, label=label)
         for q in weighted_quantiles(v, weights, (0.025, 0.975)):
             ax.axvline(q, color="tab:red", ls="--", lw=1)
-        value, lo, hi = laplace[name]
-        if lo is not None and hi is not None and hi > lo:
-            centre, sd = value / size, (hi - lo) / size / (2.0 * Z95)
-            grid = np.linspace(min(v.min(), lo / size), max(v.max(), hi / size), 200)
+        e = laplace[name]
+        if e.sd:
+            centre, sd = e.value / size, e.sd / size
+            grid = np.linspace(min(v.min(), e.lo / size), max(v.max(), e.hi / size), 200)
             density = np.exp(-0.5 * ((grid - centre) / sd) ** 2) / (sd * np.sqrt(2.0 * np.pi))
             ax.plot(grid, density, color="black", lw=1, label="Laplace")
-            for q in (lo / size, hi / size):
+            for q in (e.lo / size, e.hi / size):
                 ax.axvline(q, color="black", ls=":", lw=1)
         ax.set_xlabel(shown[name][0])
         ax.set_title(shown[name][0], fontsize=9)
@@ -196,8 +200,7 @@ def plot_impact_quantities(
         for key in ("impact_speed", "delta_v"):
             name = f"{vid}.{key}"
             values[name] = quantities[key]
-            e = laplace_of[vid][key]
-            laplace[name] = (e.value, e.lo, e.hi)
+            laplace[name] = laplace_of[vid][key]
             title = "impact speed" if key == "impact_speed" else "delta-V"
             display[name] = (f"{vid} {title} [{units.label('speed')}]", units.unit("speed").size)
     vehicles = list(values_of)
