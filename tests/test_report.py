@@ -229,6 +229,8 @@ def test_a_case_without_rest_evidence_has_its_report_and_plot(tmp_path):
     crash3 = _table(html, "crash3-table")
     assert crash3.count("measured (solve.vehicles[].separation), no SPIN2 or trajectory option") == 2
     assert "trajectory option" not in crash3.replace("no SPIN2 or trajectory option", "")
+    # A warning that starts with an unknown's name keeps its spelling (it was "Restitution: ...").
+    assert "restitution: determined by its prior" in html and "Restitution: determined" not in html
 
 
 def test_a_case_against_a_fixed_pole_has_its_report(tmp_path):

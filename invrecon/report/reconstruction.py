@@ -19,6 +19,7 @@ import datetime
 import hashlib
 import math
 import platform
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -740,11 +741,15 @@ def _status(result: Result) -> dict[str, Any]:
             f"{LARGE_RESIDUAL:g} standard deviations."
         )
         level = "ok"
-    warnings = [_plain_warning(w) for w in result.warnings]
+    warnings = [_plain_warning(w, result.unknowns) for w in result.warnings]
     return {"headline": headline, "level": level, "detail": result.message, "warnings": warnings}
 
 
-def _plain_warning(text: str) -> str:
+def _plain_warning(text: str, unknowns: Mapping[str, Any]) -> str:
+    """A warning as a sentence: capitalised, unless it starts with an unknown's name (``speed.v2``,
+    ``friction``), which keeps its spelling."""
+    if text.split(" ", 1)[0].rstrip(":") in unknowns:
+        return text
     if text.startswith("not identifiable:"):
         return "Not identifiable: " + text.removeprefix("not identifiable: ")
     if text.startswith("another basin:"):
