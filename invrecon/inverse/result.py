@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import threading
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -347,10 +348,10 @@ def _at_bound_warnings(problem: Problem, theta: np.ndarray) -> list[str]:
 
 
 def _si_unit(kind: str) -> str:
-    """`` m/s`` for a speed (the unit of :data:`~invrecon.case.solve.UNKNOWN_KINDS`); none for a
-    dimensionless kind."""
-    unit = UNKNOWN_KINDS[kind].rsplit("[", 1)[1].rstrip("]")
-    return "" if unit == "-" else f" {unit}"
+    """`` m/s`` for a speed (the bracketed unit that ends its entry of
+    :data:`~invrecon.case.solve.UNKNOWN_KINDS`); none for a dimensionless kind or an entry without one."""
+    found = re.search(r"\[([^\]]+)\]$", UNKNOWN_KINDS.get(kind, ""))
+    return "" if found is None or found.group(1) == "-" else f" {found.group(1)}"
 
 
 def solve_problem(problem: Problem, method: str = "optax") -> Result:
