@@ -317,6 +317,27 @@ def test_no_rest_and_no_crush_is_an_error(case):
         build_problem(parse_case(data))
 
 
+def test_positions_that_part_the_impact_centres_are_an_error_that_gives_the_closing_one(case):
+    data = _data(case)
+    ford = data["solve"]["vehicles"][1]
+    assert ford["x"] == "-10.250 ft"
+    ford["x"] = "10.250 ft"  # a sign lost in typing
+    with pytest.raises(ValueError) as error:
+        build_problem(parse_case(data))
+    message = str(error.value)
+    assert message.startswith("solve.vehicles[1] (crown_victoria) at (3.124, 1.932) m")
+    assert "6.248 m from accord's" in message and "within 0.1 m" in message
+    assert message.endswith("crown_victoria's CG is at (-3.124, 1.932) m")
+    # The position the message gives is the file's own (-10.250 ft, 6.337 ft), which builds.
+    ford["x"], ford["y"] = "-3.124 m", "1.932 m"
+    build_problem(parse_case(data))
+    # Without rest evidence the positions are not used, and are not checked.
+    ford["x"] = "10.250 ft"
+    for vehicle in data["vehicles"]:
+        del vehicle["rest"]
+    build_problem(parse_case(data))
+
+
 def test_bad_unknown_name_names_the_field(case):
     data = _data(case)
     data["solve"]["unknowns"] = ["speed.accord", "sped.crown_victoria"]

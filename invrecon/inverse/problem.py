@@ -34,7 +34,7 @@ from invrecon.data.priors import (
     impact_parameter_prior,
     yaw_inertia_prior,
 )
-from invrecon.models.geometry import rotate, unrotate
+from invrecon.models.geometry import unrotate
 from invrecon.models.impact import ImpactVehicle, PlanarImpact, planar_impact
 from invrecon.models.trajectory import (
     PlanarState,
@@ -45,7 +45,7 @@ from invrecon.models.trajectory import (
 from invrecon.units import STANDARD_GRAVITY, to_si
 from invrecon.vehicle import Vehicle, WheelConditions, pytree
 from invrecon.workflows.damage import CrushResult, analyse_vehicle, impact_centres, with_damage_delta_v
-from invrecon.workflows.impact import planar_impact_inputs
+from invrecon.workflows.impact import check_impact_positions, partner_position, planar_impact_inputs
 from invrecon.workflows.inputs import scene_from_case, settings_from_case, vehicle_model, wheel_conditions
 from invrecon.workflows.spin_out import spin2_parameters
 
@@ -649,6 +649,8 @@ def build_problem(case: Case, settings: Settings | None = None) -> Problem:
             "([solve.vehicles.separation]); add evidence, or the answer would be the priors alone"
         )
     trajectories = bool(rest_weight.sum() > 0)
+    if rest_weight.sum() == 2:
+        check_impact_positions(case, (vehicle1, vehicle2))
     known = _known_inputs(case, specs, (vehicle1, vehicle2), keywords, trajectories)
     unknowns = _unknowns(case, impact_ids, specs, known, impulse_kind, crush_available)
     structure = Structure(
@@ -864,9 +866,8 @@ def _known_inputs(case: Case, specs, impact_vehicles, keywords: dict, trajectori
     places = [positions[spec.id] if spec is not None else None for spec in specs]
     if None in places:
         fixed, moving = places.index(None), 1 - places.index(None)
-        vehicle, partner = impact_vehicles[moving], impact_vehicles[fixed]
-        point = jnp.asarray(places[moving]) + rotate(vehicle.heading, vehicle.impact_centre)
-        places[fixed] = tuple(float(c) for c in point - rotate(partner.heading, partner.impact_centre))
+        point = partner_position(places[moving], impact_vehicles[moving], impact_vehicles[fixed])
+        places[fixed] = tuple(float(c) for c in point)
     stacked_vehicles = stacked_wheels = None
     if trajectories:
         for spec in specs:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from invrecon.case import Case
@@ -55,3 +57,46 @@ def planar_impact_inputs(case: Case) -> tuple[ImpactVehicle, ImpactVehicle, dict
     else:
         keywords["impulse_ratio_fraction"] = section.impulse_ratio_fraction
     return vehicles[0], vehicles[1], keywords
+
+
+IMPACT_POINT_GAP = 0.1
+"""[m] The farthest apart two vehicles' impact centres may lie on the ground at their CG positions
+at impact (about 4 in: the rounding of typed positions)."""
+
+
+def ground_point(position, vehicle: ImpactVehicle) -> np.ndarray:
+    """[m] Where ``vehicle``'s impact centre lies on the ground with its CG at ``position``:
+    P = x_CG + R(psi) c (:func:`invrecon.models.geometry.rotate`, in NumPy)."""
+    c, s = math.cos(float(vehicle.heading)), math.sin(float(vehicle.heading))
+    cx, cy = (float(v) for v in vehicle.impact_centre)
+    return np.asarray(position, dtype=float) + np.array([c * cx - s * cy, s * cx + c * cy])
+
+
+def partner_position(position, vehicle: ImpactVehicle, partner: ImpactVehicle) -> np.ndarray:
+    """[m] The CG position of ``partner`` that puts its impact centre on ``vehicle``'s, with
+    ``vehicle``'s CG at ``position``: x_2 = x_1 + R(psi_1) c_1 - R(psi_2) c_2."""
+    return ground_point(position, vehicle) - ground_point((0.0, 0.0), partner)
+
+
+def check_impact_positions(case: Case, vehicles: tuple[ImpactVehicle, ImpactVehicle]) -> None:
+    """Both impacting vehicles' CG positions of ``[[solve.vehicles]]`` must put their impact centres
+    at one point (within :data:`IMPACT_POINT_GAP`).
+
+    The impact centre is the point of both vehicles where the impulse acts (seed 002), so at impact
+    x_1 + R(psi_1) c_1 = x_2 + R(psi_2) c_2. Where a model runs from these positions, a gap between
+    the two points is an error of the positions (a sign, a swapped x and y, a default left at the
+    origin); the message gives the position that closes it (:func:`partner_position`).
+    """
+    entries = {v.id: (index, v) for index, v in enumerate(case.solve.vehicles)}
+    (i1, first), (i2, second) = (entries[entry.id] for entry in case.impact.vehicles)
+    points = [ground_point((v.x, v.y), vehicle) for v, vehicle in zip((first, second), vehicles, strict=True)]
+    gap = float(np.linalg.norm(points[0] - points[1]))
+    if gap > IMPACT_POINT_GAP:
+        closing = partner_position((first.x, first.y), vehicles[0], vehicles[1])
+        raise ValueError(
+            f"solve.vehicles[{i2}] ({second.id}) at ({second.x:.3f}, {second.y:.3f}) m puts its impact "
+            f"centre {gap:.3f} m from {first.id}'s (solve.vehicles[{i1}] at ({first.x:.3f}, "
+            f"{first.y:.3f}) m): at impact the two impact centres are one point, within "
+            f"{IMPACT_POINT_GAP} m; with {first.id} there and the headings and impact centres of "
+            f"[impact], {second.id}'s CG is at ({closing[0]:.3f}, {closing[1]:.3f}) m"
+        )
