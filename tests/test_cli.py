@@ -1,4 +1,4 @@
-"""The simulate and spin2 commands: JSON keys, plots, exit codes and messages."""
+"""The simulate and spin2 commands: JSON keys, plots, exit codes and messages; help texts."""
 
 import json
 import math
@@ -102,3 +102,19 @@ def test_case_without_separation_is_a_clear_error(tmp_path):
     result = runner.invoke(app, ["simulate", str(path)])
     assert result.exit_code == 2
     assert "separation" in result.stderr
+
+
+@pytest.mark.parametrize(
+    ("command", "text"),
+    [
+        (["simulate"], "Integration step [s]"),
+        (["roadside", "rollover"], "[seed 000, eq. 193"),
+        (["score"], "[solve.truth]"),
+        (["severity"], "triangle, tipped [half-sine]"),
+    ],
+)
+def test_help_keeps_the_bracketed_words(command, text):
+    """Help texts are not read as markup: a unit, a case-file table or a default in brackets stays."""
+    result = runner.invoke(app, [*command, "--help"])
+    assert result.exit_code == 0
+    assert text in " ".join(result.stdout.split())
