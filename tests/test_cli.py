@@ -4,13 +4,15 @@ import json
 import math
 import tomllib
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from invrecon.case import load_case
 from invrecon.cli import app
 from invrecon.units import FOOT
 
-from .conftest import ACCORD
+from .conftest import ACCORD, INTERSECTION
 
 runner = CliRunner()
 
@@ -104,10 +106,58 @@ def test_case_without_separation_is_a_clear_error(tmp_path):
     assert "separation" in result.stderr
 
 
+def test_simulate_from_the_impact_is_the_solves_forward_chain(tmp_path):
+    """Without separation states, each vehicle starts from ``[impact]`` at its speeds, at its CG
+    position at impact: the intersection case's rest evidence is that chain at its ``[impact]``
+    values, rounded to 0.01 ft and 0.01 deg (the case's header)."""
+    result = runner.invoke(app, ["simulate", str(INTERSECTION), "--json"])
+    assert result.exit_code == 0, result.output
+    runs = json.loads(result.stdout)["vehicles"]
+    impact = json.loads(runner.invoke(app, ["impact", str(INTERSECTION), "--json"]).stdout)["vehicles"]
+    case = load_case(INTERSECTION)
+    for spec, at in zip(case.vehicles, case.solve.vehicles, strict=True):
+        run = runs[spec.id]
+        assert run["from_impact"] and run["stopped"]
+        start = run["separation"]
+        assert (start["x_m"], start["y_m"]) == pytest.approx(at.position, abs=1e-12)
+        np.testing.assert_allclose(start["velocity_mps"], impact[spec.id]["post_velocity_mps"], rtol=1e-9)
+        assert start["yaw_rate_deg_s"] == pytest.approx(impact[spec.id]["post_yaw_rate_deg_s"], rel=1e-9)
+        assert run["evidence_miss_m"] < math.hypot(0.005, 0.005) * FOOT
+        assert abs(run["rest"]["heading_deg"] - math.degrees(spec.rest.heading)) < 0.006
+    # Without [solve] (no positions at impact), the first vehicle sits at the origin and the second
+    # is placed by the impact geometry: here the same positions, so the same rests.
+    text = INTERSECTION.read_text()
+    bare = tmp_path / "no_solve.toml"
+    bare.write_text(text[: text.index("[solve]")])
+    result = runner.invoke(app, ["simulate", str(bare), "--json"])
+    assert result.exit_code == 0, result.output
+    for vehicle_id, run in json.loads(result.stdout)["vehicles"].items():
+        assert run["rest"] == pytest.approx(runs[vehicle_id]["rest"], rel=1e-9, abs=1e-9)
+    # The table says where the runs started.
+    table = runner.invoke(app, ["simulate", str(bare)]).stdout
+    assert "Separation from the impact" in table and "-10.25" in table
+    # A vehicle without the spin-out's data cannot be simulated from the impact either.
+    chassisless = tmp_path / "chassisless.toml"
+    chassisless.write_text(bare.read_text().replace('cg_height = "21.13 in"\n', "", 1))
+    result = runner.invoke(app, ["simulate", str(chassisless)])
+    assert result.exit_code == 2
+    assert "vehicles (id 'accord').cg_height: missing" in " ".join(result.stderr.split())
+
+
+def test_a_case_with_separation_states_starts_from_them():
+    result = runner.invoke(app, ["simulate", str(ACCORD), "--json"])
+    run = json.loads(result.stdout)["vehicles"]["accord"]
+    assert run["from_impact"] is False
+    assert set(run["separation"]) == {"x_m", "y_m", "heading_deg", "velocity_mps", "yaw_rate_deg_s"}
+    speed = math.hypot(*run["separation"]["velocity_mps"])
+    assert speed == pytest.approx(math.hypot(59.04, 18.17) * FOOT, rel=1e-3)
+
+
 @pytest.mark.parametrize(
     ("command", "text"),
     [
         (["simulate"], "Integration step [s]"),
+        (["simulate"], "[vehicles.separation]"),
         (["roadside", "rollover"], "[seed 000, eq. 193"),
         (["score"], "[solve.truth]"),
         (["severity"], "triangle, tipped [half-sine]"),

@@ -317,7 +317,7 @@ def test_no_rest_and_no_crush_is_an_error(case):
         build_problem(parse_case(data))
 
 
-def test_positions_that_part_the_impact_centres_are_an_error_that_gives_the_closing_one(case):
+def test_positions_that_part_the_impact_centres_are_an_error_and_a_missing_one_is_placed(case):
     data = _data(case)
     ford = data["solve"]["vehicles"][1]
     assert ford["x"] == "-10.250 ft"
@@ -327,15 +327,17 @@ def test_positions_that_part_the_impact_centres_are_an_error_that_gives_the_clos
     message = str(error.value)
     assert message.startswith("solve.vehicles[1] (crown_victoria) at (3.124, 1.932) m")
     assert "6.248 m from accord's" in message and "within 0.1 m" in message
-    assert message.endswith("crown_victoria's CG is at (-3.124, 1.932) m")
+    assert "crown_victoria's CG is at (-3.124, 1.932) m" in message
     # The position the message gives is the file's own (-10.250 ft, 6.337 ft), which builds.
     ford["x"], ford["y"] = "-3.124 m", "1.932 m"
     build_problem(parse_case(data))
-    # Without rest evidence the positions are not used, and are not checked.
-    ford["x"] = "10.250 ft"
-    for vehicle in data["vehicles"]:
-        del vehicle["rest"]
-    build_problem(parse_case(data))
+    # Left out, the impact geometry places the Ford there; x without y is refused.
+    del ford["x"], ford["y"]
+    placed = np.asarray(build_problem(parse_case(data)).known.position)
+    np.testing.assert_allclose(placed, [(0.0, 0.0), (-10.250 * FOOT, 6.337 * FOOT)], atol=1e-9)
+    ford["x"] = "-10.250 ft"
+    with pytest.raises(CaseError, match=r"solve\.vehicles\[1\]: y: missing; give x and y together"):
+        parse_case(data, "case.toml")
 
 
 def test_bad_unknown_name_names_the_field(case):

@@ -153,16 +153,31 @@ class SolveVehicleSpec(Strict):
     """Where one vehicle's CG was at impact (its heading is ``[impact]``'s), its speed bounds, and
     the evidence of its motion after the impact and of its braking before it.
 
-    A lower speed bound of 0 lets the solve find a vehicle standing (the struck car of a rear-end
-    test).
+    ``x`` and ``y`` come together or not at all; a vehicle without them is placed by the impact
+    geometry (:func:`invrecon.workflows.impact.impact_positions`). A lower speed bound of 0 lets the
+    solve find a vehicle standing (the struck car of a rear-end test).
     """
 
     id: str
-    x: Position = 0.0
-    y: Position = 0.0
+    x: Position | None = None
+    y: Position | None = None
     speed_bounds: tuple[_SpeedBound, _SpeedBound] = (1.0 * MPH, 150.0 * MPH)
     separation: SeparationEvidence | None = None
     skid: SkidEvidence | None = None
+
+    @model_validator(mode="after")
+    def _both_coordinates(self) -> SolveVehicleSpec:
+        if (self.x is None) != (self.y is None):
+            raise ValueError(
+                f"{'y' if self.y is None else 'x'}: missing; give x and y together, or neither (the "
+                "impact geometry then places the vehicle against its partner)"
+            )
+        return self
+
+    @property
+    def position(self) -> tuple[float, float] | None:
+        """[m] The CG at impact, where the case gives it."""
+        return None if self.x is None else (self.x, self.y)
 
     @field_validator("speed_bounds")
     @classmethod

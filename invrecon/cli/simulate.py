@@ -1,4 +1,5 @@
-"""``invrecon simulate CASE``: each vehicle from separation to rest (planar 3-DOF, four tires)."""
+"""``invrecon simulate CASE``: each vehicle from separation (the case's or the impact's) to rest (planar
+3-DOF, four tires)."""
 
 from __future__ import annotations
 
@@ -36,7 +37,12 @@ def simulate(
     ] = None,
     units: UnitsOption = "us",
 ) -> None:
-    """Simulate each vehicle from separation to rest (planar 3-DOF, four tires)."""
+    """Simulate each vehicle from separation to rest (planar 3-DOF, four tires).
+
+    Each vehicle with a [vehicles.separation] state starts from it; where none has one, each
+    impacting vehicle starts from the [impact] section at its speeds (planar impact mechanics), at
+    its CG position at impact ([[solve.vehicles]] x and y, or placed by the impact geometry).
+    """
     from invrecon.workflows.spin_out import simulate_case
 
     system = read_units(units)
@@ -72,6 +78,8 @@ def simulate(
                     "y_ft": finite(run.rest_y / FOOT),
                 },
                 **({"evidence_miss_m": finite(run.evidence_miss)} if run.has_evidence else {}),
+                "separation": _separation_payload(run),
+                "from_impact": run.from_impact,
             }
             for run in runs
         }
@@ -99,5 +107,40 @@ def simulate(
             system.number("length", run.evidence_miss) if run.has_evidence else "-",
         )
     stdout.print(table)
+    if any(run.from_impact for run in runs):
+        stdout.print(_separation_table(runs, system))
     if plot is not None:
         stdout.print(f"scale diagram written to {plot}")
+
+
+def _separation_payload(run) -> dict:
+    """The state a run starts from, SI (JSON)."""
+    x, y, heading, vx, vy, r = run.separation
+    return {
+        "x_m": finite(x),
+        "y_m": finite(y),
+        "heading_deg": finite(math.degrees(heading)),
+        "velocity_mps": [finite(vx), finite(vy)],
+        "yaw_rate_deg_s": finite(math.degrees(r)),
+    }
+
+
+def _separation_table(runs, system) -> Table:
+    """The separation states the impact gave (the runs' starts)."""
+    table = Table(title="Separation from the impact (at the case's speeds)")
+    length, angle, speed = system.label("length"), system.label("angle"), system.label("speed")
+    rate = system.label("angular_velocity")
+    for column in ("vehicle", f"x ({length})", f"y ({length})", f"heading ({angle})", f"speed ({speed})"):
+        table.add_column(column, justify="right")
+    table.add_column(f"yaw rate ({rate})", justify="right")
+    for run in runs:
+        x, y, heading, vx, vy, r = run.separation
+        table.add_row(
+            run.vehicle_id,
+            system.number("length", x),
+            system.number("length", y),
+            system.number("angle", heading),
+            system.number("speed", math.hypot(vx, vy)),
+            system.number("angular_velocity", r, 2),
+        )
+    return table

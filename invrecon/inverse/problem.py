@@ -45,7 +45,7 @@ from invrecon.models.trajectory import (
 from invrecon.units import STANDARD_GRAVITY, to_si
 from invrecon.vehicle import Vehicle, WheelConditions, pytree
 from invrecon.workflows.damage import CrushResult, analyse_vehicle, impact_centres, with_damage_delta_v
-from invrecon.workflows.impact import check_impact_positions, partner_position, planar_impact_inputs
+from invrecon.workflows.impact import impact_positions, planar_impact_inputs
 from invrecon.workflows.inputs import scene_from_case, settings_from_case, vehicle_model, wheel_conditions
 from invrecon.workflows.spin_out import spin2_parameters
 
@@ -649,8 +649,6 @@ def build_problem(case: Case, settings: Settings | None = None) -> Problem:
             "([solve.vehicles.separation]); add evidence, or the answer would be the priors alone"
         )
     trajectories = bool(rest_weight.sum() > 0)
-    if rest_weight.sum() == 2:
-        check_impact_positions(case, (vehicle1, vehicle2))
     known = _known_inputs(case, specs, (vehicle1, vehicle2), keywords, trajectories)
     unknowns = _unknowns(case, impact_ids, specs, known, impulse_kind, crush_available)
     structure = Structure(
@@ -859,15 +857,10 @@ def _separation_evidence(case: Case, impact_ids: tuple[str, str]) -> dict[str, n
 
 def _known_inputs(case: Case, specs, impact_vehicles, keywords: dict, trajectories: bool) -> Known:
     """The fixed inputs of the forward chain at the case's values (the unknowns' defaults); the
-    vehicle and wheel models only where the chain runs the vehicles to rest. A fixed partner's
-    position is its reference point, where its impact centre meets the vehicle's."""
-    positions = {v.id: (v.x, v.y) for v in case.solve.vehicles}
+    vehicle and wheel models only where the chain runs the vehicles to rest. The positions at impact
+    are :func:`invrecon.workflows.impact.impact_positions` (a fixed partner's is its reference point,
+    where its impact centre meets the vehicle's)."""
     velocities = [v.velocity for v in impact_vehicles]
-    places = [positions[spec.id] if spec is not None else None for spec in specs]
-    if None in places:
-        fixed, moving = places.index(None), 1 - places.index(None)
-        point = partner_position(places[moving], impact_vehicles[moving], impact_vehicles[fixed])
-        places[fixed] = tuple(float(c) for c in point)
     stacked_vehicles = stacked_wheels = None
     if trajectories:
         for spec in specs:
@@ -885,7 +878,7 @@ def _known_inputs(case: Case, specs, impact_vehicles, keywords: dict, trajectori
             impact_centre=np.stack([np.asarray(v.impact_centre) for v in impact_vehicles]),
             heading=np.array([float(v.heading) for v in impact_vehicles]),
             yaw_rate=np.array([float(v.yaw_rate) for v in impact_vehicles]),
-            position=np.array(places),
+            position=impact_positions(case, impact_vehicles),
             crush_plane_angle=float(keywords["crush_plane_angle"]),
             speed=np.array([float(np.linalg.norm(np.asarray(v))) for v in velocities]),
             direction=np.array([_approach_direction(v) for v in impact_vehicles]),

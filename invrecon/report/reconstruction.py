@@ -384,11 +384,14 @@ def _impact_rows(problem: Problem, units: UnitSystem) -> list[Row]:
                 f"case file (impact.vehicles[{k}].impact_centre)",
             )
         )
+        x, y = (float(c) for c in problem.known.position[i])
         rows.append(
             Row(
                 f"{entry.id}: CG at impact (x, y)",
-                (Cell(f"{units.text('length', at.x)}, {units.text('length', at.y)}"),),
-                f"case file (solve.vehicles[{problem.case.solve.vehicles.index(at)}])",
+                (Cell(f"{units.text('length', x)}, {units.text('length', y)}"),),
+                f"case file (solve.vehicles[{problem.case.solve.vehicles.index(at)}])"
+                if at.position is not None
+                else "placed by the impact geometry: its impact centre on its partner's",
             )
         )
         low, high = at.speed_bounds

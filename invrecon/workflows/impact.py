@@ -78,25 +78,55 @@ def partner_position(position, vehicle: ImpactVehicle, partner: ImpactVehicle) -
     return ground_point(position, vehicle) - ground_point((0.0, 0.0), partner)
 
 
-def check_impact_positions(case: Case, vehicles: tuple[ImpactVehicle, ImpactVehicle]) -> None:
-    """Both impacting vehicles' CG positions of ``[[solve.vehicles]]`` must put their impact centres
-    at one point (within :data:`IMPACT_POINT_GAP`).
+def impact_positions(case: Case, vehicles: tuple[ImpactVehicle, ImpactVehicle]) -> np.ndarray:
+    """[m] (2, 2) Each ``[impact]`` entry's CG position at impact (a fixed object's: its reference
+    point), with ``vehicles`` the entries' :func:`planar_impact_inputs`.
 
-    The impact centre is the point of both vehicles where the impulse acts (seed 002), so at impact
-    x_1 + R(psi_1) c_1 = x_2 + R(psi_2) c_2. Where a model runs from these positions, a gap between
-    the two points is an error of the positions (a sign, a swapped x and y, a default left at the
-    origin); the message gives the position that closes it (:func:`partner_position`).
+    The impact centre is the point of both bodies where the impulse acts (seed 002), so at impact
+    x_1 + R(psi_1) c_1 = x_2 + R(psi_2) c_2. A vehicle's position is its ``[[solve.vehicles]]`` x and
+    y where the case gives them; a body without one is placed by that equation against its partner
+    (:func:`partner_position`; a fixed object always is), and where neither vehicle has one the first
+    sits at the origin. Where both vehicles have one, they must put the two impact centres within
+    :data:`IMPACT_POINT_GAP` of each other: a gap is an error of the positions (a sign, a swapped x
+    and y), and the message gives the position that closes it.
+
+    Raises
+    ------
+    ValueError
+        Naming the ``[[solve.vehicles]]`` entry, the gap and the partner's position that closes it.
     """
-    entries = {v.id: (index, v) for index, v in enumerate(case.solve.vehicles)}
-    (i1, first), (i2, second) = (entries[entry.id] for entry in case.impact.vehicles)
-    points = [ground_point((v.x, v.y), vehicle) for v, vehicle in zip((first, second), vehicles, strict=True)]
+    entries = {v.id: (index, v) for index, v in enumerate(case.solve.vehicles)} if case.solve else {}
+    ids = [entry.id for entry in case.impact.vehicles]
+    given = [entries[vid][1].position if vid in entries else None for vid in ids]
+    if given[0] is not None and given[1] is not None:
+        _check_gap([entries[vid] for vid in ids], vehicles)
+    anchor = next((i for i in (0, 1) if given[i] is not None), None)
+    if anchor is None:
+        anchor = next(i for i in (0, 1) if case.fixed_object(ids[i]) is None)
+        given[anchor] = (0.0, 0.0)
+    other = 1 - anchor
+    positions = np.empty((2, 2))
+    positions[anchor] = given[anchor]
+    positions[other] = (
+        given[other]
+        if given[other] is not None
+        else partner_position(given[anchor], vehicles[anchor], vehicles[other])
+    )
+    return positions
+
+
+def _check_gap(entries, vehicles: tuple[ImpactVehicle, ImpactVehicle]) -> None:
+    """Both ``[[solve.vehicles]]`` positions put the impact centres within :data:`IMPACT_POINT_GAP`."""
+    (i1, first), (i2, second) = entries
+    points = [ground_point(v.position, vehicle) for v, vehicle in zip((first, second), vehicles, strict=True)]
     gap = float(np.linalg.norm(points[0] - points[1]))
     if gap > IMPACT_POINT_GAP:
-        closing = partner_position((first.x, first.y), vehicles[0], vehicles[1])
+        closing = partner_position(first.position, vehicles[0], vehicles[1])
         raise ValueError(
             f"solve.vehicles[{i2}] ({second.id}) at ({second.x:.3f}, {second.y:.3f}) m puts its impact "
             f"centre {gap:.3f} m from {first.id}'s (solve.vehicles[{i1}] at ({first.x:.3f}, "
             f"{first.y:.3f}) m): at impact the two impact centres are one point, within "
             f"{IMPACT_POINT_GAP} m; with {first.id} there and the headings and impact centres of "
-            f"[impact], {second.id}'s CG is at ({closing[0]:.3f}, {closing[1]:.3f}) m"
+            f"[impact], {second.id}'s CG is at ({closing[0]:.3f}, {closing[1]:.3f}) m (or leave its x "
+            "and y out, and the impact geometry places it)"
         )

@@ -10,9 +10,11 @@ import jax
 import numpy as np
 
 from invrecon.case import Case, VehicleSpec
+from invrecon.models.impact import check_physical_impulse, planar_impact
 from invrecon.models.spin import Spin2Separation, spin2_separation
-from invrecon.models.trajectory import Rest, rest_state, steps_taken, trajectory
+from invrecon.models.trajectory import PlanarState, Rest, rest_state, steps_taken, trajectory
 from invrecon.vehicle import Vehicle
+from invrecon.workflows.impact import impact_positions, planar_impact_inputs
 from invrecon.workflows.inputs import (
     initial_state,
     scene_from_case,
@@ -35,6 +37,10 @@ class VehicleRun:
     dt: float
     evidence_miss: float
     has_evidence: bool
+    separation: tuple[float, float, float, float, float, float]
+    """The state the run starts from: x [m], y [m], heading [rad], V_X, V_Y [m/s], r [rad/s]."""
+    from_impact: bool = False
+    """Whether that state is the impact's (:func:`separation_from_impact`), not the case's."""
     history: np.ndarray | None = None
 
 
@@ -45,11 +51,19 @@ _static_wheel_loads = jax.jit(Vehicle.static_wheel_loads)
 
 
 def simulate_vehicle(
-    case: Case, spec: VehicleSpec, dt: float | None = None, history: bool = False
+    case: Case,
+    spec: VehicleSpec,
+    dt: float | None = None,
+    history: bool = False,
+    separation: PlanarState | None = None,
 ) -> VehicleRun:
-    """Simulate one vehicle of ``case`` from separation to rest."""
+    """Simulate one vehicle of ``case`` to rest from ``separation``, by default its
+    ``[vehicles.separation]`` state."""
     settings = settings_from_case(case, dt)
-    args = (vehicle_model(spec), wheel_conditions(spec), scene_from_case(case), initial_state(spec))
+    from_impact = separation is not None
+    if separation is None:
+        separation = initial_state(spec)
+    args = (vehicle_model(spec), wheel_conditions(spec), scene_from_case(case), separation)
     states = None
     if history:
         result = _history(*args, settings=settings)
@@ -72,18 +86,66 @@ def simulate_vehicle(
         dt=settings.dt,
         evidence_miss=miss,
         has_evidence=spec.rest is not None,
+        separation=tuple(float(value) for value in separation.as_array()),
+        from_impact=from_impact,
         history=states,
     )
 
 
 def simulate_case(case: Case, dt: float | None = None, history: bool = False) -> list[VehicleRun]:
-    """Simulate every vehicle of ``case`` that has a separation state."""
+    """Simulate every vehicle of ``case`` that has a separation state to rest; where none has, every
+    impacting vehicle from the impact (:func:`separation_from_impact`)."""
     specs = [spec for spec in case.vehicles if spec.separation is not None]
-    if not specs:
+    if specs:
+        return [simulate_vehicle(case, spec, dt, history) for spec in specs]
+    if case.impact is None:
         raise ValueError(
-            "vehicles[*].separation: no vehicle has a separation state; simulate needs at least one"
+            "vehicles[*].separation: no vehicle has a separation state and the case has no [impact] "
+            "section; simulate starts from one or the other"
         )
-    return [simulate_vehicle(case, spec, dt, history) for spec in specs]
+    return [
+        simulate_vehicle(case, spec, dt, history, separation)
+        for spec, separation in separation_from_impact(case)
+    ]
+
+
+def separation_from_impact(case: Case) -> list[tuple[VehicleSpec, PlanarState]]:
+    """Each impacting vehicle's state at separation: planar impact mechanics at the case's
+    ``[impact]`` (speeds, restitution, impulse ratio), the impact being instantaneous.
+
+    The forward chain of the solve (impact -> separation -> rest, docs/inverse.md) at the case's
+    values: each vehicle separates at its CG position at impact
+    (:func:`invrecon.workflows.impact.impact_positions`: ``[[solve.vehicles]]``'s, or placed by the
+    impact geometry), its ``[impact]`` heading, and the impact's post-impact velocity and yaw rate.
+    A fixed object does not move and is not simulated.
+
+    Raises
+    ------
+    ValueError
+        Naming the field: an impact that :func:`planar_impact_inputs` or
+        :func:`check_physical_impulse` refuses, CG positions that part the impact centres
+        (:func:`impact_positions`).
+    """
+    *vehicles, keywords = planar_impact_inputs(case)
+    result = planar_impact(*vehicles, **keywords)
+    check_physical_impulse(result)
+    ids = [entry.id for entry in case.impact.vehicles]
+    positions = impact_positions(case, tuple(vehicles))
+    moving = [i for i, vid in enumerate(ids) if case.fixed_object(vid) is None]
+    return [
+        (
+            case.vehicle(ids[i]),
+            PlanarState(
+                x=positions[i][0],
+                y=positions[i][1],
+                heading=float(vehicles[i].heading),
+                velocity_x=float(result.post_velocity[i][0]),
+                velocity_y=float(result.post_velocity[i][1]),
+                yaw_rate=float(result.post_yaw_rate[i]),
+            ),
+        )
+        for i in moving
+    ]
 
 
 def deceleration_fraction(spec: VehicleSpec, friction: float) -> float:
