@@ -13,11 +13,11 @@ import numpy as np
 from matplotlib.axes import Axes
 
 from invrecon.case import Case
-from invrecon.models.geometry import rotate
 from invrecon.models.impact import ImpactVehicle, PlanarImpact
 from invrecon.report.diagram import body_outline, nose, vehicle_corners
 from invrecon.report.svg import Tooltips
 from invrecon.report.units import US, UnitSystem
+from invrecon.workflows.impact import ground_point, partner_position
 
 IMPULSE_ARROW = 3.0
 """Length [m] of the impulse arrow, or of the longest arrow where the momenta are drawn too."""
@@ -54,8 +54,8 @@ def draw_impact(
     change of momentum it is. ``tooltips`` collects hover texts for an SVG page.
     """
     length = units.unit("length").size
-    centre = np.asarray(rotate(vehicles[0].heading, vehicles[0].impact_centre))
-    cgs = [np.zeros(2), centre - np.asarray(rotate(vehicles[1].heading, vehicles[1].impact_centre))]
+    centre = ground_point((0.0, 0.0), vehicles[0])
+    cgs = [np.zeros(2), partner_position((0.0, 0.0), vehicles[0], vehicles[1])]
     impulse = np.asarray(result.impulse_global)
     # A fixed body (infinite mass) stands still: its momentum is 0, not inf * 0.
     momenta = [

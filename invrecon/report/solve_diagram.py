@@ -20,6 +20,7 @@ from invrecon.report.fit import SolutionFit, solution_fit, solution_theta
 from invrecon.report.impact_diagram import COLOURS, draw_fixed_object, draw_impact
 from invrecon.report.svg import Tooltips
 from invrecon.report.units import SI, UnitSystem
+from invrecon.workflows.impact import partner_position
 
 DELTA_V_ARROW_SCALE = 0.5
 """Metres of arrow per m/s of delta-V."""
@@ -121,10 +122,7 @@ def _draw_fixed_partner(ax: Axes, problem, fit: SolutionFit, units: UnitSystem, 
     the object's own impact centre (as :func:`invrecon.report.impact_diagram.draw_impact` places it)."""
     fixed, ((moving, _),) = problem.structure.fixed_partner, problem.moving
     bodies = _impact_bodies(problem, fit)
-    centre = np.asarray(problem.known.position[moving]) + np.asarray(
-        rotate(bodies[moving].heading, bodies[moving].impact_centre)
-    )
-    reference = centre - np.asarray(rotate(bodies[fixed].heading, bodies[fixed].impact_centre))
+    reference = partner_position(np.asarray(problem.known.position[moving]), bodies[moving], bodies[fixed])
     item = problem.case.fixed_object(problem.vehicle_ids[fixed])
     draw_fixed_object(ax, item, reference, float(bodies[fixed].heading), COLOURS[fixed], units, tip)
 
