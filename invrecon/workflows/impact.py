@@ -95,7 +95,7 @@ def impact_positions(case: Case, vehicles: tuple[ImpactVehicle, ImpactVehicle]) 
     ValueError
         Naming the ``[[solve.vehicles]]`` entry, the gap and the partner's position that closes it.
     """
-    entries = {v.id: (index, v) for index, v in enumerate(case.solve.vehicles)} if case.solve else {}
+    entries = {v.id: (i, v) for i, v in enumerate(case.solve.vehicles)} if case.solve is not None else {}
     ids = [entry.id for entry in case.impact.vehicles]
     given = [entries[vid][1].position if vid in entries else None for vid in ids]
     if given[0] is not None and given[1] is not None:

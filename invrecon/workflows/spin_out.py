@@ -86,7 +86,17 @@ def simulate_vehicle(
         dt=settings.dt,
         evidence_miss=miss,
         has_evidence=spec.rest is not None,
-        separation=tuple(float(value) for value in separation.as_array()),
+        separation=tuple(
+            float(value)
+            for value in (
+                separation.x,
+                separation.y,
+                separation.heading,
+                separation.velocity_x,
+                separation.velocity_y,
+                separation.yaw_rate,
+            )
+        ),
         from_impact=from_impact,
         history=states,
     )
