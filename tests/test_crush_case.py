@@ -19,6 +19,7 @@ from invrecon.units import INCH, MPH
 from invrecon.workflows.damage import analyse_case
 
 ROOT = Path(__file__).resolve().parents[1]
+CASES = ROOT / "cases"
 BARRIER = ROOT / "cases" / "frontal_barrier_accord_2001.toml"
 FRONT_TO_SIDE = ROOT / "cases" / "front_to_side_crash3_class3_class4.toml"
 NHTSA = ROOT / "data" / "nhtsa_frontal_rigid_barrier_tests.csv"
@@ -387,3 +388,42 @@ def test_the_documented_crush_tables_are_valid(doc, heading):
     case = parse_case(data, doc)
     assert case.damage.restitution == 0.1
     assert analyse_case(list(case.vehicles), case.damage.restitution)[target].energy > 0
+
+
+def test_an_impact_centre_away_from_the_damage_is_named_in_a_warning_that_reaches_the_solve(tmp_path):
+    """The impulse acts where the vehicles crushed: every bundled case's impact centre lies within
+    its deepest crush of the damaged part of the face (no warning); the intersection case with the
+    Accord's crush moved to the right side puts its centre 1.68 m from it, which the crush analysis
+    and the solve say."""
+    for path in sorted(CASES.glob("*.toml")):
+        try:
+            case = load_case(path)
+        except CaseError:
+            continue  # not a case file (the DOE factors)
+        for result in analyse_case(list(case.vehicles), 0.0, case.impact):
+            assert not [w for w in result.warnings if "impact centre" in w], path.name
+    intersection = CASES / "intersection_honda_crownvic.toml"
+    moved = tmp_path / "moved.toml"
+    text = intersection.read_text(encoding="utf-8")
+    assert text.count('side = "left"') == 1
+    moved.write_text(text.replace('side = "left"', 'side = "right"'), encoding="utf-8")
+    case = load_case(moved)
+    accord = analyse_case(list(case.vehicles), 0.0, case.impact)[0]
+    warning = (
+        "vehicles[0].crush: the impact centre of its [impact] entry, (-1.932, -0.824) m from the CG, "
+        "lies 1.68 m from the damaged part of the right side (1.219 m wide at offset -1.829 m, 0.420 m "
+        "deep at most)"
+    )
+    assert len(accord.warnings) == 1 and accord.warnings[0].startswith(warning)
+    solved = runner.invoke(app, ["solve", str(moved), "--method", "crash3", "--json"])
+    assert solved.exit_code == 0, solved.output
+    assert json.loads(solved.stdout)["warnings"] == list(accord.warnings)
+    # A profile of zeros (its energy the G term alone) is said by the solve too, as by the crush.
+    zeros = tmp_path / "zeros.toml"
+    depths = 'depths = ["3.31 in", "9.93 in", "14.89 in", "16.55 in", "13.24 in", "6.62 in"]'
+    assert depths in text
+    zeros.write_text(text.replace(depths, 'depths = ["0 in", "0 in", "0 in", "0 in", "0 in", "0 in"]'))
+    solved = runner.invoke(app, ["solve", str(zeros), "--method", "crash3", "--json"])
+    assert solved.exit_code == 0, solved.output
+    (said,) = json.loads(solved.stdout)["warnings"]
+    assert said.startswith("vehicles[0].crush.depths: every depth is 0, so no residual crush was measured")

@@ -538,6 +538,8 @@ class Problem:
     evidence: Evidence
     crush_available: bool
     notes: tuple[str, ...]
+    """What the building found that every result of the problem says in its warnings (the damage
+    analysis's warnings, crush energy left out)."""
     spin2: np.ndarray
     """(2, 4) each vehicle's SPIN2 inputs: a + b [m], k^2 [m^2], mu, theta (the crash3 estimate)."""
     damage_delta_v: np.ndarray | None
@@ -767,15 +769,17 @@ def _rest_evidence(specs) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def _damage_analysis(case: Case, specs) -> tuple[list[CrushResult] | None, tuple[str, ...]]:
     """The damage analysis (:func:`invrecon.workflows.damage.analyse_vehicle`) of each impacting
     vehicle where every one has a profile (both, or the one against a fixed object, whose slot
-    carries no energy: it takes no crush), else None and a note if only one of two has."""
+    carries no energy: it takes no crush), with the analysis's warnings as notes (what the evidence
+    cannot support reaches the solve's warnings); else None and a note if only one of two has."""
     with_crush = [spec.crush is not None for spec in specs if spec is not None]
     if all(with_crush):
         centres = impact_centres(case.impact)
-        return [
+        results = [
             analyse_vehicle(spec, f"vehicles[{case.vehicles.index(spec)}]", centres.get(spec.id))
             for spec in specs
             if spec is not None
-        ], ()
+        ]
+        return results, tuple(warning for result in results for warning in result.warnings)
     notes = ()
     if any(with_crush):
         notes = (

@@ -844,7 +844,7 @@ def _crash3_result(problem: Problem, estimate: Crash3Estimate) -> Result:
         vehicles=vehicles,
         residuals={},
         large_residuals={},
-        warnings=(),
+        warnings=tuple(problem.notes),
         basins=(),
         crash3=estimate,
         iterations=0,

@@ -65,6 +65,22 @@ def impact_centres(impact: Any) -> dict[str, tuple[float, float]]:
     return {entry.id: tuple(entry.impact_centre) for entry in impact.vehicles}
 
 
+IMPACT_CENTRE_SLACK = 0.3
+"""[m] How much farther than the deepest crush an impact centre may lie from the damaged part of the
+face before :func:`analyse_vehicle` warns (:func:`impact_centre_gap`)."""
+
+
+def impact_centre_gap(evidence: CrushEvidence, distance: float, centre) -> float:
+    """[m] The distance from an impact centre (forward, right of the CG) to the damaged part of the
+    undeformed face: the segment of the damage ``width`` about its ``offset``, ``distance`` from the
+    CG. The impulse acts where the vehicles crush, so a centre within the crushed depth of that
+    segment has a gap of at most the deepest crush."""
+    low, high = evidence.offset - 0.5 * evidence.width, evidence.offset + 0.5 * evidence.width
+    across = {"front": distance, "rear": -distance, "right": distance, "left": -distance}[evidence.side]
+    along, normal = (centre[1], centre[0]) if evidence.side in ("front", "rear") else (centre[0], centre[1])
+    return math.hypot(along - min(max(along, low), high), normal - across)
+
+
 _DAMAGE_NUMBERS = ("angle", "factor", "plain", "energy", "arm", "gamma", "ees")
 
 
@@ -120,7 +136,9 @@ def analyse_vehicle(
     ``vehicle`` is a case vehicle (``mass_kg``, ``yaw_inertia``, ``length``, ``width``,
     ``cg_to_front``, ``crush``); ``field`` its dotted name for messages (``vehicles[1]``);
     ``impact_centre`` [m] (forward, right of the CG) the point of ``[impact]`` that
-    ``crush.moment_arm = "impact_centre"`` takes the moment arm through.
+    ``crush.moment_arm = "impact_centre"`` takes the moment arm through; one farther than the deepest
+    crush plus :data:`IMPACT_CENTRE_SLACK` from the damaged part of the face
+    (:func:`impact_centre_gap`) is named in a warning (a crush side, offset or centre mistyped).
 
     Raises
     ------
@@ -171,6 +189,17 @@ def analyse_vehicle(
             f"({energy:.0f} J) and the EES come from the G term alone (the energy absorbed "
             "without permanent crush), not from the damage",
         )
+    if impact_centre is not None:
+        gap = impact_centre_gap(evidence, distance, impact_centre)
+        deepest = max(evidence.model_depths())
+        if gap > deepest + IMPACT_CENTRE_SLACK:
+            warnings += (
+                f"{field}.crush: the impact centre of its [impact] entry, ({impact_centre[0]:.3f}, "
+                f"{impact_centre[1]:.3f}) m from the CG, lies {gap:.2f} m from the damaged part of "
+                f"the {FACE_NAMES[evidence.side]} ({evidence.width:.3f} m wide at offset "
+                f"{evidence.offset:.3f} m, {deepest:.3f} m deep at most): the impulse acts where the "
+                "vehicles crushed; check the impact centre and the crush side and offset",
+            )
     notes = ()
     if abs(angle) > limit + 1e-12:
         notes = (
