@@ -281,6 +281,26 @@ def test_impact_into_a_rigid_wall_through_the_cli(tmp_path):
     assert (tmp_path / "wall.png").stat().st_size > 10_000
 
 
+def test_a_barrier_face_turned_from_the_crush_plane_is_refused_with_the_heading_that_fits(tmp_path):
+    """The wall's heading is its face's outward normal (180 deg, toward the car moving in +x): at 0 deg
+    its face would look away from the car, across the crush plane."""
+    path = wall_case(tmp_path)
+    text = path.read_text(encoding="utf-8")
+    face = 'id = "wall"\nheading = "180 deg"'
+    assert text.count(face) == 1
+    for heading in ("0 deg", "170 deg"):
+        path.write_text(text.replace(face, f'id = "wall"\nheading = "{heading}"'), encoding="utf-8")
+        for command in ("impact", "simulate"):
+            result = runner.invoke(app, [command, str(path)])
+            assert result.exit_code == 2, (command, result.output)
+            said = " ".join(result.stderr.split())
+            degrees = heading.split()[0]
+            assert f"impact.vehicles[1] (wall).heading = {degrees}.0 deg: a rigid barrier's" in said
+            assert 'crush_plane_angle = 180.0 deg): write heading = "180.0 deg" (within 5 deg)' in said
+    path.write_text(text.replace(face, 'id = "wall"\nheading = "-177 deg"'), encoding="utf-8")
+    assert runner.invoke(app, ["impact", str(path), "--json"]).exit_code == 0
+
+
 def test_crush_against_a_fixed_partner_is_the_barrier_analysis(tmp_path):
     plain = json.loads(runner.invoke(app, ["crush", str(BARRIER), "--json"]).stdout)["vehicles"]["accord"]
     result = runner.invoke(app, ["crush", str(wall_case(tmp_path)), "--json"])

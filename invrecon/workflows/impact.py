@@ -22,7 +22,8 @@ def planar_impact_inputs(case: Case) -> tuple[ImpactVehicle, ImpactVehicle, dict
     ValueError
         When the case has no impact section, or fails
         :func:`invrecon.models.impact.validate_planar_impact` (impact centre more than 1 m outside a
-        vehicle's outline, vehicles separating at the impact centre); the message names the field.
+        vehicle's outline, vehicles separating at the impact centre), or a rigid barrier's face does
+        not lie along the crush plane (:func:`_check_barrier_face`); the message names the field.
         (The case itself refuses an entry whose id is neither a vehicle's nor an object's.)
     """
     enable_float64()
@@ -31,8 +32,11 @@ def planar_impact_inputs(case: Case) -> tuple[ImpactVehicle, ImpactVehicle, dict
         raise ValueError("impact: the case has no [impact] section")
     vehicles = []
     outlines = []
-    for entry in section.vehicles:
-        if case.fixed_object(entry.id) is not None:
+    for slot, entry in enumerate(section.vehicles):
+        item = case.fixed_object(entry.id)
+        if item is not None and item.kind == "rigid_barrier":
+            _check_barrier_face(slot, entry, section.crush_plane_angle)
+        if item is not None:
             vehicles.append(fixed_body(np.array(entry.impact_centre), entry.heading))
             outlines.append(None)
             continue
@@ -57,6 +61,29 @@ def planar_impact_inputs(case: Case) -> tuple[ImpactVehicle, ImpactVehicle, dict
     else:
         keywords["impulse_ratio_fraction"] = section.impulse_ratio_fraction
     return vehicles[0], vehicles[1], keywords
+
+
+BARRIER_FACE_TOLERANCE = math.radians(5.0)
+"""[rad] How far a rigid barrier's heading may turn from the contact normal of ``[impact]``."""
+
+
+def _check_barrier_face(slot: int, entry, crush_plane_angle: float) -> None:
+    """A rigid barrier's heading is the outward normal of its struck face, and the crush plane lies
+    along that face, so the heading is the contact normal from the barrier into the vehicle: the
+    ``crush_plane_angle`` (from vehicle 2 into vehicle 1) with the barrier second, that plus 180 deg
+    with it first (within :data:`BARRIER_FACE_TOLERANCE`)."""
+    normal = crush_plane_angle + (math.pi if slot == 0 else 0.0)
+    if abs(math.remainder(entry.heading - normal, 2.0 * math.pi)) > BARRIER_FACE_TOLERANCE:
+        facing = math.degrees(math.remainder(normal, 2.0 * math.pi))
+        rule = f"crush_plane_angle = {math.degrees(crush_plane_angle):.1f} deg" + (
+            " plus 180 deg, the barrier being the first entry" if slot == 0 else ""
+        )
+        raise ValueError(
+            f"impact.vehicles[{slot}] ({entry.id}).heading = {math.degrees(entry.heading):.1f} deg: a rigid "
+            "barrier's heading is the outward normal of its struck face, along which the crush plane "
+            f"lies, so it is the contact normal from the barrier into the vehicle ({rule}): write "
+            f'heading = "{facing:.1f} deg" (within {math.degrees(BARRIER_FACE_TOLERANCE):.0f} deg)'
+        )
 
 
 IMPACT_POINT_GAP = 0.1
