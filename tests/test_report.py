@@ -231,6 +231,9 @@ def test_a_case_without_rest_evidence_has_its_report_and_plot(tmp_path):
     assert "trajectory option" not in crash3.replace("no SPIN2 or trajectory option", "")
     # A warning that starts with an unknown's name keeps its spelling (it was "Restitution: ...").
     assert "restitution: determined by its prior" in html and "Restitution: determined" not in html
+    # The file gives no positions at impact: v1 sits at the origin and v2 is placed by the geometry.
+    assert html.count("the origin: the case file gives neither vehicle&#39;s position") == 1
+    assert html.count("placed by the impact geometry: its impact centre on its partner&#39;s") == 1
 
 
 def test_a_case_against_a_fixed_pole_has_its_report(tmp_path):

@@ -54,6 +54,7 @@ from invrecon.report.solve_diagram import ELLIPSE_95, draw_impact_at_solution, d
 from invrecon.report.svg import Tooltips, figure_svg
 from invrecon.report.units import UnitSystem
 from invrecon.units import SI_UNITS
+from invrecon.workflows.impact import position_sources
 
 TEMPLATE = "reconstruction.html.j2"
 """The page's template, beside this module (installed with the package)."""
@@ -355,6 +356,7 @@ def _impact_rows(problem: Problem, units: UnitSystem) -> list[Row]:
             )
         )
     positions = {v.id: v for v in problem.case.solve.vehicles}
+    sources = position_sources(problem.case)
     for k, entry in enumerate(impact.vehicles):
         i = problem.vehicle_ids.index(entry.id)
         if i == problem.structure.fixed_partner:
@@ -389,9 +391,11 @@ def _impact_rows(problem: Problem, units: UnitSystem) -> list[Row]:
             Row(
                 f"{entry.id}: CG at impact (x, y)",
                 (Cell(f"{units.text('length', x)}, {units.text('length', y)}"),),
-                f"case file (solve.vehicles[{problem.case.solve.vehicles.index(at)}])"
-                if at.position is not None
-                else "placed by the impact geometry: its impact centre on its partner's",
+                {
+                    "given": f"case file (solve.vehicles[{problem.case.solve.vehicles.index(at)}])",
+                    "origin": "the origin: the case file gives neither vehicle's position",
+                    "placed": "placed by the impact geometry: its impact centre on its partner's",
+                }[sources[k]],
             )
         )
         low, high = at.speed_bounds

@@ -122,24 +122,36 @@ def impact_positions(case: Case, vehicles: tuple[ImpactVehicle, ImpactVehicle]) 
     ValueError
         Naming the ``[[solve.vehicles]]`` entry, the gap and the partner's position that closes it.
     """
-    entries = {v.id: (i, v) for i, v in enumerate(case.solve.vehicles)} if case.solve is not None else {}
-    ids = [entry.id for entry in case.impact.vehicles]
-    given = [entries[vid][1].position if vid in entries else None for vid in ids]
-    if given[0] is not None and given[1] is not None:
-        _check_gap([entries[vid] for vid in ids], vehicles)
-    anchor = next((i for i in (0, 1) if given[i] is not None), None)
-    if anchor is None:
-        anchor = next(i for i in (0, 1) if case.fixed_object(ids[i]) is None)
-        given[anchor] = (0.0, 0.0)
-    other = 1 - anchor
-    positions = np.empty((2, 2))
-    positions[anchor] = given[anchor]
-    positions[other] = (
-        given[other]
-        if given[other] is not None
-        else partner_position(given[anchor], vehicles[anchor], vehicles[other])
-    )
+    entries = _solve_entries(case)
+    sources = position_sources(case)
+    if sources == ["given", "given"]:
+        _check_gap([entries[entry.id] for entry in case.impact.vehicles], vehicles)
+    positions = np.zeros((2, 2))  # "origin" stays there
+    for i, entry in enumerate(case.impact.vehicles):
+        if sources[i] == "given":
+            positions[i] = entries[entry.id][1].position
+    if "placed" in sources:
+        placed = sources.index("placed")
+        positions[placed] = partner_position(positions[1 - placed], vehicles[1 - placed], vehicles[placed])
     return positions
+
+
+def position_sources(case: Case) -> list[str]:
+    """Where :func:`impact_positions` takes each ``[impact]`` entry's position from: ``"given"`` (its
+    ``[[solve.vehicles]]`` x and y), ``"origin"`` (the first vehicle, where neither has them) or
+    ``"placed"`` (against its partner by the impact geometry; a fixed object always is)."""
+    entries = _solve_entries(case)
+    ids = [entry.id for entry in case.impact.vehicles]
+    given = [vid in entries and entries[vid][1].position is not None for vid in ids]
+    if any(given):
+        return ["given" if g else "placed" for g in given]
+    first = next(i for i, entry in enumerate(case.impact.vehicles) if case.fixed_object(entry.id) is None)
+    return ["origin" if i == first else "placed" for i in (0, 1)]
+
+
+def _solve_entries(case: Case) -> dict:
+    """Each ``[[solve.vehicles]]`` entry by id, with its index: ``{id: (index, entry)}``."""
+    return {v.id: (i, v) for i, v in enumerate(case.solve.vehicles)} if case.solve is not None else {}
 
 
 def _check_gap(entries, vehicles: tuple[ImpactVehicle, ImpactVehicle]) -> None:
