@@ -17,6 +17,7 @@ from invrecon.case import load_case
 from invrecon.cli import app
 from invrecon.inverse import build_problem, solve_problem
 from invrecon.inverse.result import active_residuals
+from invrecon.report.diagram import figure_title
 from invrecon.report.fit import solution_fit, solution_theta
 from invrecon.report.reconstruction import render_report
 from invrecon.report.units import SI, US, unit_system
@@ -251,3 +252,12 @@ def test_a_case_against_a_fixed_pole_has_its_report(tmp_path):
     assert "First estimate: SPIN2 + trajectory option + barrier delta-V." in html
     svg = re.search(r'<svg[^>]*aria-label="Scale diagram of the trajectories to rest".*?</svg>', html, re.S)
     assert "<title>pole: fixed pole, diameter" in svg.group(0)  # drawn where the vehicle strikes it
+
+
+def test_a_long_case_name_is_wrapped_in_the_figure_titles():
+    """matplotlib cuts a title at the figure's edge: the intersection case's name (86 characters) lost
+    its end in the spin-out diagram."""
+    name = "Intersection collision: Honda Accord vs Ford Crown Victoria (SAE 2020-01-0639 worksheet)"
+    lines = figure_title(name).split("\n")
+    assert len(lines) == 2 and max(len(line) for line in lines) <= 60 and " ".join(lines) == name
+    assert figure_title("Spin-out to rest") == "Spin-out to rest"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -17,6 +18,12 @@ from invrecon.vehicle import body_corners
 
 OUTLINE_INTERVAL = 0.5
 """Seconds between the outlines drawn along a path."""
+
+
+def figure_title(text: str, width: int = 60) -> str:
+    """``text`` wrapped into lines of at most ``width`` characters: a case's name is often longer than
+    a figure is wide, and matplotlib cuts a title at the figure's edge."""
+    return "\n".join(textwrap.wrap(text, width)) or text
 
 
 def vehicle_corners(spec: VehicleSpec) -> np.ndarray:
@@ -77,7 +84,7 @@ def plot_trajectories(case: Case, runs, path: str | Path, units: UnitSystem = US
     axes.invert_yaxis()
     axes.set_xlabel(f"x ({units.label('length')}, SAE)")
     axes.set_ylabel(f"y ({units.label('length')}, SAE: down the page)")
-    axes.set_title(case.name or "Spin-out to rest")
+    axes.set_title(figure_title(case.name or "Spin-out to rest"))
     axes.grid(True, lw=0.3)
     axes.legend(loc="best", fontsize=8)
     figure.tight_layout()

@@ -14,7 +14,7 @@ from matplotlib.axes import Axes
 
 from invrecon.case import Case
 from invrecon.models.impact import ImpactVehicle, PlanarImpact
-from invrecon.report.diagram import body_outline, nose, vehicle_corners
+from invrecon.report.diagram import body_outline, figure_title, nose, vehicle_corners
 from invrecon.report.svg import Tooltips
 from invrecon.report.units import US, UnitSystem
 from invrecon.workflows.impact import ground_point, partner_position
@@ -168,6 +168,6 @@ def plot_impact(
     """Draw both vehicles at impact (:func:`draw_impact`) to ``path``, lengths in ``units``."""
     fig, ax = plt.subplots(figsize=(7, 7))
     draw_impact(ax, spec, vehicles, crush_plane_angle, result, units)
-    ax.set_title(spec.name or "planar impact")
+    ax.set_title(figure_title(spec.name or "planar impact"))
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)

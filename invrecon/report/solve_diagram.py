@@ -15,7 +15,7 @@ from matplotlib.patches import Ellipse
 
 from invrecon.inverse.problem import impact_vehicles, parameters
 from invrecon.models.geometry import rotate
-from invrecon.report.diagram import OUTLINE_INTERVAL, body_outline, nose, vehicle_corners
+from invrecon.report.diagram import OUTLINE_INTERVAL, body_outline, figure_title, nose, vehicle_corners
 from invrecon.report.fit import SolutionFit, solution_fit, solution_theta
 from invrecon.report.impact_diagram import COLOURS, draw_fixed_object, draw_impact
 from invrecon.report.svg import Tooltips
@@ -157,7 +157,7 @@ def plot_solution(problem, result, path: str | Path, units: UnitSystem = SI) -> 
         draw_solution(axes, problem, result, fit, units)
     else:
         draw_impact_at_solution(axes, problem, fit, units)
-    axes.set_title(f"{problem.case.name or 'Reconstruction'} ({result.method})", fontsize=9)
+    axes.set_title(figure_title(f"{problem.case.name or 'Reconstruction'} ({result.method})", 80), fontsize=9)
     figure.tight_layout()
     figure.savefig(path, dpi=150)
     plt.close(figure)
