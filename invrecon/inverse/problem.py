@@ -538,8 +538,8 @@ class Problem:
     evidence: Evidence
     crush_available: bool
     notes: tuple[str, ...]
-    """What the building found that every result of the problem says in its warnings (the damage
-    analysis's warnings, crush energy left out)."""
+    """Warnings found while building the problem (the damage analysis's, crush energy left out);
+    every result of the problem repeats them."""
     spin2: np.ndarray
     """(2, 4) each vehicle's SPIN2 inputs: a + b [m], k^2 [m^2], mu, theta (the crash3 estimate)."""
     damage_delta_v: np.ndarray | None
