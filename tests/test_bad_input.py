@@ -190,8 +190,12 @@ def mutated_cases(draw, bases: tuple[dict, ...], skip: tuple[str, ...] = ()) -> 
 
 # What every command's answer must be.
 
-FIELD = re.compile(r"[A-Za-z_]\w*(\[[0-9*]+\])*\.[A-Za-z_]|[A-Za-z_]\w*\[[0-9*]+\]|--[a-z]|\(top level\)")
-"""A dotted field (``vehicles[0].crush``, ``scene.friction``), an indexed one or an option."""
+FIELD = re.compile(
+    r"[A-Za-z_]\w*(\[[0-9*]+\])*\.[A-Za-z_]|[A-Za-z_]\w*\[[0-9*]+\]|--[a-z]|\(top level\)"
+    r"|vehicles \(id '[^']+'\)\.[A-Za-z_]"
+)
+"""A dotted field (``vehicles[0].crush``, ``scene.friction``), an indexed one, an option, or a vehicle's
+field named by its id (``vehicles (id 'accord').cg_height``, the spin-out data a model needs)."""
 
 
 def _finite(value) -> bool:
@@ -291,6 +295,13 @@ def test_spin2_on_a_mutated_case(folder, data):
 @given(data=mutated_cases((_data(ACCORD),), skip=("simulation",)))
 def test_simulate_on_a_mutated_case(folder, data):
     """Few examples: [simulation] is left alone, since each new setting compiles the spin-out anew."""
+    _run(["simulate", str(_write(folder, data)), "--json"])
+
+
+@_settings(15)
+@given(data=mutated_cases((_data(INTERSECTION), _data(POLE)), skip=("simulation",)))
+def test_simulate_from_the_impact_on_a_mutated_case(folder, data):
+    """The chain from ``[impact]`` to rest (no separation state in these cases): few examples, as above."""
     _run(["simulate", str(_write(folder, data)), "--json"])
 
 

@@ -61,7 +61,7 @@ def simulate(
     try:
         runs = simulate_case(spec, dt=dt, history=plot is not None)
     except ValueError as err:
-        raise fail(str(err)) from None
+        raise fail(f"{case}: {err}") from None
     payload = {
         "vehicles": {
             run.vehicle_id: {
