@@ -192,10 +192,11 @@ def mutated_cases(draw, bases: tuple[dict, ...], skip: tuple[str, ...] = ()) -> 
 
 FIELD = re.compile(
     r"[A-Za-z_]\w*(\[[0-9*]+\])*\.[A-Za-z_]|[A-Za-z_]\w*\[[0-9*]+\]|--[a-z]|\(top level\)"
-    r"|vehicles \(id '[^']+'\)\.[A-Za-z_]"
+    r"|vehicles \(id '[^']+'\)\.[A-Za-z_]|\[[a-z_.]+\] section"
 )
-"""A dotted field (``vehicles[0].crush``, ``scene.friction``), an indexed one, an option, or a vehicle's
-field named by its id (``vehicles (id 'accord').cg_height``, the spin-out data a model needs)."""
+"""A dotted field (``vehicles[0].crush``, ``scene.friction``), an indexed one, an option, a vehicle's
+field named by its id (``vehicles (id 'accord').cg_height``, the spin-out data a model needs) or a
+missing table (``the case has no [impact] section``)."""
 
 
 def _finite(value) -> bool:
