@@ -30,9 +30,7 @@ from invrecon.cli import app
 from invrecon.config import enable_float64
 from invrecon.inverse import build_problem, solve_problem
 from invrecon.inverse.crash3 import crash3_estimate
-from invrecon.inverse.export_cache import exported_call
-from invrecon.inverse.problem import approach_energy
-from invrecon.inverse.result import _at_optimum
+from invrecon.inverse.problem import approach_energy, residuals_from_prediction
 from invrecon.models.crush import barrier_delta_v
 from invrecon.models.impact import (
     ImpactVehicle,
@@ -43,7 +41,7 @@ from invrecon.models.impact import (
 )
 from invrecon.units import KILOMETRE_PER_HOUR
 
-from .conftest import residuals_jit
+from .conftest import predict_jit, residuals_jit
 
 enable_float64()
 
@@ -488,11 +486,14 @@ def test_the_solve_draws_and_reports_a_case_against_a_fixed_object(tmp_path):
 # The solve
 
 
+_residuals_from_prediction = jax.jit(residuals_from_prediction, static_argnums=0)
+
+
 def at_truth(problem):
-    """The prediction and the weighted residuals at the truth, through the solve's own compiled
-    function (one compilation for the module: every problem here has the same structure)."""
-    args = (problem.known, problem.evidence, problem.truth())
-    _, _, prediction, r, _ = exported_call(_at_optimum, (problem.structure,), *args)
+    """The prediction and the weighted residuals at the truth (one compilation for the module: every
+    problem here has the same structure)."""
+    prediction = predict_jit(problem.structure, problem.known, problem.truth())
+    r = _residuals_from_prediction(problem.structure, problem.evidence, problem.truth(), prediction)
     return prediction, dict(zip(problem.residual_names(), np.asarray(r), strict=True))
 
 

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from invrecon.autodiff import forward_jacobian
 from invrecon.case import CaseError, SeparationSpec, load_case, parse_case
 from invrecon.cli import app
 from invrecon.config import THREADS_VARIABLE, solve_threads
@@ -23,11 +24,12 @@ from invrecon.data.priors import friction_prior, yaw_inertia_prior
 from invrecon.inverse import build_problem, crash3, crash3_estimate, solve_problem
 from invrecon.inverse.crash3 import turn_variants
 from invrecon.inverse.export_cache import exported_call
-from invrecon.inverse.problem import approach_energy, residual_count
-from invrecon.inverse.result import _at_optimum, _screened_starts, laplace_covariance
+from invrecon.inverse.problem import approach_energy, residual_count, residuals
+from invrecon.inverse.result import _screened_starts, laplace_covariance
 from invrecon.inverse.solvers import (
     _distance_to_minimum,
     difference_jacobian,
+    least_squares_jit,
     objective_batch,
     start_objectives,
 )
@@ -107,29 +109,56 @@ def test_noise_free_round_trip_recovers_the_true_speeds(solved):
 
 def test_the_searchs_difference_jacobian_is_forward_modes(solved, problem):
     # The search differences runs that take the steps of the run at the point (forward mode holds
-    # them too); the intervals use forward mode's Jacobian at the optimum (_at_optimum, the program
-    # the solve compiled). Off the optimum as well: 3 % faster on both cars.
+    # them too), and the intervals take the search's Jacobian at its optimum: it must be forward
+    # mode's. Off the optimum as well: 3 % faster on both cars.
+    fixed = (problem.known, problem.evidence)
     scale, hi = problem.scale, problem.upper / problem.scale
-    differences = jax.jit(
-        lambda z: difference_jacobian(problem.structure, problem.known, problem.evidence, z, scale, hi)
-    )
+    exact_jacobian = jax.jit(lambda t: forward_jacobian(lambda u: residuals(problem.structure, *fixed, u), t))
+    differences = jax.jit(lambda z: difference_jacobian(problem.structure, *fixed, z, scale, hi))
     for theta in (solved.theta, solved.theta * np.where(np.arange(len(solved.theta)) < 2, 1.03, 1.0)):
         theta = jnp.asarray(theta)
-        _, _, _, r, exact = exported_call(
-            _at_optimum, (problem.structure,), problem.known, problem.evidence, theta
-        )
-        np.testing.assert_allclose(
-            r, residuals_jit(problem.structure, problem.known, problem.evidence, theta), atol=1e-10
-        )
+        r_exact, exact = exact_jacobian(theta)
+        r, J, rest, stopped = differences(theta / scale)
+        # The batch's first run is the point's own: its residuals and rests are the forward chain's.
+        np.testing.assert_allclose(r, r_exact, atol=1e-10)
+        prediction = predict_jit(problem.structure, problem.known, theta)
+        np.testing.assert_allclose(rest, prediction.rest, atol=1e-10)
+        assert np.array_equal(stopped, prediction.stopped)
         # The search sizes its state by the count, without tracing the chain.
         assert r.shape == (residual_count(len(theta)),) == (len(problem.residual_names()),)
-        r_batch, J = differences(theta / scale)
-        # The batch's first run is the point's own: its residuals are the search's.
-        np.testing.assert_allclose(r_batch, r, atol=1e-10)
         J = np.asarray(J) / np.asarray(scale)[None, :]
         largest = np.max(np.abs(exact), axis=0)
         assert np.all(largest > 0)
         assert np.max(np.abs(J - exact) / largest) < 1e-5
+
+
+def test_the_search_ends_with_the_residuals_jacobian_and_rests_at_its_optimum(solved, problem):
+    # The intervals and the table's rests come from the search's last point (no program of their
+    # own): they must be those of that very point.
+    start = np.asarray(solved.theta)
+    fixed = (problem.known, problem.evidence)
+    run = exported_call(
+        least_squares_jit,
+        (problem.structure,),
+        *fixed,
+        start * np.where(np.arange(len(start)) < 2, 1.02, 1.0),
+        problem.lower,
+        problem.upper,
+        problem.scale,
+        np.asarray(problem.case.solve.max_iterations),
+    )
+    assert bool(run.converged)
+    scale, hi = problem.scale, problem.upper / problem.scale
+    differences = jax.jit(lambda z: difference_jacobian(problem.structure, *fixed, z, scale, hi))
+    r, J, rest, stopped = differences(np.asarray(run.theta) / scale)
+    J = np.asarray(J) / np.asarray(scale)[None, :]
+    np.testing.assert_allclose(run.residuals, r, atol=1e-9)
+    np.testing.assert_allclose(run.jacobian, J, rtol=1e-5, atol=1e-5 * np.max(np.abs(J)))
+    np.testing.assert_allclose(run.rest, rest, atol=1e-9)
+    assert np.array_equal(run.stopped, stopped)
+    rests = np.asarray(predict_jit(problem.structure, problem.known, jnp.asarray(solved.theta)).rest)
+    for i, vid in enumerate(("accord", "crown_victoria")):
+        assert solved.vehicles[vid].rest_predicted == pytest.approx(tuple(rests[i]), abs=1e-9)
 
 
 def test_the_searchs_first_pass_gives_the_objective_at_each_start(solved, problem):

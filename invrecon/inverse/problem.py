@@ -480,10 +480,14 @@ def residuals(structure: Structure, known: Known, evidence: Evidence, theta: Arr
     return residuals_from_prediction(structure, evidence, theta, predict(structure, known, theta))
 
 
-def residuals_following(structure: Structure, known: Known, evidence: Evidence, thetas: Array) -> Array:
+def residuals_following(
+    structure: Structure, known: Known, evidence: Evidence, thetas: Array
+) -> tuple[Array, Prediction]:
     """:func:`residuals` at each row of ``thetas`` (m, n), the spin-outs taking the steps of those at
-    the first row (:func:`predict_following`); shape (m, number of residuals)."""
-    return _residual_rows(structure, evidence, thetas, predict_following(structure, known, thetas))
+    the first row (:func:`predict_following`), shape (m, number of residuals), and the prediction at
+    each row."""
+    prediction = predict_following(structure, known, thetas)
+    return _residual_rows(structure, evidence, thetas, prediction), prediction
 
 
 def residuals_each(structure: Structure, known: Known, evidence: Evidence, thetas: Array) -> Array:

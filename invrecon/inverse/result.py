@@ -18,13 +18,13 @@ import threading
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from functools import partial
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 from scipy.special import chdtrc
 
-from invrecon.autodiff import forward_jacobian
 from invrecon.case.solve import UNKNOWN_KINDS
 from invrecon.config import solve_threads
 from invrecon.inverse.crash3 import Crash3Estimate, crash3_estimate, crash3_estimates, turn_variants
@@ -36,7 +36,6 @@ from invrecon.inverse.problem import (
     Problem,
     impact_at,
     predict,
-    residuals_from_prediction,
 )
 from invrecon.inverse.solvers import (
     STOP_REASONS,
@@ -248,19 +247,18 @@ def _derived(structure, known, evidence, theta):
 
 
 @partial(jax.jit, static_argnums=0)
-def _at_optimum(structure, known, evidence, theta):
-    """Derived quantities and their Jacobian (delta method), the prediction, the residuals and their
-    Jacobian in forward mode (the exact one, for the intervals)."""
+def _derived_at(structure, known, evidence, theta):
+    """Derived quantities and their Jacobian in forward mode (the delta method): the impact alone, no
+    spin-out."""
     values = _derived(structure, known, evidence, theta)
-    jacobian = jax.jacfwd(_derived, argnums=3)(structure, known, evidence, theta)
+    return values, jax.jacfwd(_derived, argnums=3)(structure, known, evidence, theta)
 
-    def chain(t):
-        prediction = predict(structure, known, t)
-        return residuals_from_prediction(structure, evidence, t, prediction), prediction
 
-    # The passes of the spin-outs give the prediction, the residuals and their tangents.
-    (r, prediction), (residual_jacobian, _) = forward_jacobian(chain, theta)
-    return values, jacobian, prediction, r, residual_jacobian
+@partial(jax.jit, static_argnums=0)
+def _rests(structure, known, theta):
+    """Each vehicle's predicted rest (2, 3) and whether it stopped (2,), at theta (IPOPT's optimum)."""
+    prediction = predict(structure, known, theta)
+    return prediction.rest, prediction.stopped
 
 
 _DERIVED = ("speed", "delta_v", "dv_long", "dv_lat", "pdof", "ees", "vx", "vy", "yaw_rate", "separation")
@@ -418,7 +416,7 @@ def _solve(problem: Problem, method: str) -> Result:
     # (at its cap, and run on) is no answer, and is reported only where no start converged.
     eligible = converged | (np.arange(len(objectives)) == 0) if converged.any() else np.ones_like(converged)
     best = int(order[np.argmax(eligible[order])])
-    theta = np.asarray(batch.theta[best])
+    optimum = _Optimum(*(np.asarray(getattr(batch, field)[best]) for field in _Optimum._fields))
     ok = bool(converged[best])
     objective = float(objectives[best])
     iterations = int(batch.iterations[best])
@@ -447,7 +445,7 @@ def _solve(problem: Problem, method: str) -> Result:
         if not converged[k] and objectives[k] < objective
     ]
     result = _assemble(
-        problem, method, ok, message, theta, objective, basins, estimate, iterations, evaluations
+        problem, method, ok, message, optimum, objective, basins, estimate, iterations, evaluations
     )
     if ok and lower_points:
         result = dataclasses.replace(
@@ -457,22 +455,19 @@ def _solve(problem: Problem, method: str) -> Result:
 
 
 def _prefetch(problem: Problem, method: str) -> list[threading.Thread | None]:
-    """Load the compiled functions the search and the intervals will call (:func:`prefetch`) in two
-    background threads while the crash3 estimate runs: in one, the Levenberg-Marquardt loop (which
-    also gives the objectives of the turn-count seeds, :func:`start_objectives`); in the other, the
-    quantities and the exact Jacobian at the optimum, the largest, which is then ready when the
-    search ends."""
+    """Load the compiled functions the search and the intervals will call (:func:`prefetch`) in
+    background threads while the crash3 estimate runs: the Levenberg-Marquardt loop (which also gives
+    the objectives of the turn-count seeds, :func:`start_objectives`, and ends with the residuals,
+    their Jacobian and the rest states at its optimum), or for IPOPT the rest states at a point; and
+    the derived quantities with their Jacobian."""
     theta = np.asarray(problem.start, dtype=float)
     fixed = (problem.known, problem.evidence)
-    optimum = (_at_optimum, (problem.structure,), (*fixed, theta))
+    derived = prefetch((_derived_at, (problem.structure,), (*fixed, theta)))
     if method != "optax":
-        return [prefetch(optimum)]
+        return [prefetch((_rests, (problem.structure,), (problem.known, theta))), derived]
     bounds = (problem.lower, problem.upper, problem.scale)
     limit = np.asarray(problem.case.solve.max_iterations)
-    return [
-        prefetch((least_squares_jit, (problem.structure,), (*fixed, theta, *bounds, limit))),
-        prefetch(optimum),
-    ]
+    return [prefetch((least_squares_jit, (problem.structure,), (*fixed, theta, *bounds, limit))), derived]
 
 
 def _casadi_result(problem, start, speed_slots, estimate, crash3_note) -> Result:
@@ -489,12 +484,14 @@ def _casadi_result(problem, start, speed_slots, estimate, crash3_note) -> Result
     if crash3_note:
         message += f"; {crash3_note}"
     basins = [(float(out.objective), tuple(float(out.theta[i]) for i in speed_slots))] if ok else []
+    theta = np.asarray(out.theta, dtype=float)
+    rest, stopped = jax.device_get(exported_call(_rests, (problem.structure,), problem.known, theta))
     return _assemble(
         problem,
         "casadi",
         ok,
         message,
-        out.theta,
+        _Optimum(theta, np.asarray(out.residuals), np.asarray(out.jacobian), rest, stopped),
         out.objective,
         basins,
         estimate,
@@ -665,9 +662,33 @@ def _objectives(problem: Problem, points: np.ndarray) -> np.ndarray:
     return np.asarray(values)
 
 
-def _assemble(problem, method, ok, message, theta, objective, basins, estimate, iterations, evaluations):
-    values, G, prediction, r, jacobian = jax.device_get(
-        exported_call(_at_optimum, (problem.structure,), problem.known, problem.evidence, np.asarray(theta))
+class _Optimum(NamedTuple):
+    """A solver's optimum and what the intervals and tables take there (the names of
+    :class:`invrecon.inverse.solvers.LeastSquaresResult`'s fields).
+
+    Attributes
+    ----------
+    theta : [SI] the unknowns.
+    residuals : [-] the weighted residuals.
+    jacobian : [1/SI] d r / d theta, as the solver took it: for the Levenberg-Marquardt search,
+        forward differences along the spin-outs' steps where the problem simulates spin-outs
+        (:func:`invrecon.inverse.solvers.difference_jacobian`, within 1e-5 of forward mode's on the
+        intersection case, ``tests/test_solve.py``), else forward mode's; IPOPT's is forward mode's.
+    rest : [m, m, rad] each vehicle's predicted rest (2, 3).
+    stopped : whether each came to rest within the time limit (2,).
+    """
+
+    theta: np.ndarray
+    residuals: np.ndarray
+    jacobian: np.ndarray
+    rest: np.ndarray
+    stopped: np.ndarray
+
+
+def _assemble(problem, method, ok, message, optimum, objective, basins, estimate, iterations, evaluations):
+    theta, r, jacobian = optimum.theta, optimum.residuals, optimum.jacobian
+    values, G = jax.device_get(
+        exported_call(_derived_at, (problem.structure,), problem.known, problem.evidence, theta)
     )
     cov, warnings = laplace_covariance(problem, jacobian)
     derived = _estimates(np.asarray(values), cov, *_derived_bounds(problem), np.asarray(G))
@@ -684,7 +705,7 @@ def _assemble(problem, method, ok, message, theta, objective, basins, estimate, 
                 for obj, speeds in basins[1:]
             )
         )
-    if not bool(np.all(np.asarray(prediction.stopped))):
+    if not bool(np.all(optimum.stopped)):
         warnings.append("a vehicle did not come to rest within simulation.max_time")
     warnings.extend(_at_bound_warnings(problem, np.asarray(theta)))
     unknowns = dict(zip(problem.names, _estimates(theta, cov, problem.lower, problem.upper), strict=True))
@@ -703,7 +724,7 @@ def _assemble(problem, method, ok, message, theta, objective, basins, estimate, 
             ees=per["ees"][i] if problem.crush_available else None,
             separation_velocity=(per["vx"][i].value, per["vy"][i].value),
             separation_yaw_rate=per["yaw_rate"][i].value,
-            rest_predicted=tuple(float(v) for v in prediction.rest[i]),
+            rest_predicted=tuple(float(v) for v in optimum.rest[i]),
             rest_measured=measured,
             separation=SeparationEstimate(
                 per["separation"][i], per["vx"][i], per["vy"][i], per["yaw_rate"][i]

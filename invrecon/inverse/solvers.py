@@ -5,8 +5,8 @@ It minimises the negative log posterior ``0.5 * sum(r(theta)^2)`` of
 forward differences along the spin-outs' steps (:func:`difference_jacobian`: the runs at the
 perturbed unknowns take the steps of the run at the point, as forward mode holds them), where the
 problem simulates spin-outs, and JAX's forward mode otherwise (one ``jvp`` per unknown, batched with
-``vmap``); the Jacobian of the intervals is forward mode's at the optimum
-(:mod:`invrecon.inverse.result`).
+``vmap``). The search ends with the residuals, their Jacobian and the rest states at its optimum,
+which the intervals use (:mod:`invrecon.inverse.result`).
 
 :func:`least_squares` is a pure function of (evidence, start): :data:`ADAM_STEPS` Adam step (optax) on
 the scaled unknowns, then a projected Levenberg-Marquardt loop (``lax.while_loop``) with Nielsen's
@@ -41,10 +41,12 @@ from invrecon.inverse.problem import (
     Known,
     Problem,
     Structure,
+    predict,
     residual_count,
     residuals,
     residuals_each,
     residuals_following,
+    residuals_from_prediction,
 )
 
 if TYPE_CHECKING:
@@ -130,7 +132,7 @@ class LeastSquaresResult(NamedTuple):
     objective : [-] 0.5 * sum(r^2) there.
     residuals : [-] the weighted residuals there.
     jacobian : [1/SI] d r / d theta there, as the search used it (:func:`difference_jacobian`
-        where the problem simulates spin-outs).
+        where the problem simulates spin-outs, else forward mode's).
     iterations : Levenberg-Marquardt iterations.
     evaluations : residual-and-Jacobian evaluations (one batch of n + 1 runs, or one forward pass
         plus one tangent per unknown): at every trial where the problem simulates spin-outs, else
@@ -142,6 +144,9 @@ class LeastSquaresResult(NamedTuple):
     edm : [-] the estimated distance to the minimum, g^T (J^T J)^-1 g / 2, at the last point (on
         the unknowns not held at a bound).
     stop : index into :data:`STOP_REASONS`: why the search stopped.
+    rest : [m, m, rad] each vehicle's predicted rest (x, y, heading) there, (2, 3) (its separation
+        state where the problem simulates no spin-out).
+    stopped : whether each vehicle came to rest within the simulation's time limit there, (2,).
     """
 
     theta: Array
@@ -154,6 +159,8 @@ class LeastSquaresResult(NamedTuple):
     residual_evaluations: Array
     edm: Array
     stop: Array
+    rest: Array
+    stopped: Array
 
 
 def residuals_and_jacobian(fun, x: Array) -> tuple[Array, Array]:
@@ -164,11 +171,12 @@ def residuals_and_jacobian(fun, x: Array) -> tuple[Array, Array]:
 
 def difference_jacobian(
     structure: Structure, known: Known, evidence: Evidence, z: Array, scale: Array, hi: Array
-) -> tuple[Array, Array]:
+) -> tuple[Array, Array, Array, Array]:
     """r and d r / d z at the scaled unknowns ``z`` (theta = z * scale), the derivative by forward
     differences along the spin-outs' steps at z: one batch of n + 1 runs in one loop, where the runs
     at ``z + h_k e_k`` take the steps of the run at z
-    (:func:`invrecon.inverse.problem.residuals_following`).
+    (:func:`invrecon.inverse.problem.residuals_following`); then the rest states at z, (2, 3), and
+    whether each vehicle stopped, (2,).
 
     Holding the steps is what forward mode does too, so the differences converge to the forward-mode
     Jacobian (relative error about :data:`DIFFERENCE_STEP` times the curvature: 1e-6 on the
@@ -182,8 +190,26 @@ def difference_jacobian(
     h = DIFFERENCE_STEP * (1.0 + jnp.abs(z))
     h = jnp.where(z + h > hi, -h, h)
     runs = jnp.concatenate([z[None, :], z[None, :] + jnp.diag(h)]) * scale[None, :]
-    r = residuals_following(structure, known, evidence, runs)
-    return r[0], ((r[1:] - r[0]) / h[:, None]).T
+    r, prediction = residuals_following(structure, known, evidence, runs)
+    return r[0], ((r[1:] - r[0]) / h[:, None]).T, prediction.rest[0], prediction.stopped[0]
+
+
+def search_point(
+    structure: Structure, known: Known, evidence: Evidence, z: Array, scale: Array, hi: Array
+) -> tuple[Array, Array | None, Array, Array]:
+    """What one trial of the search evaluates at the scaled unknowns ``z``: r(z), d r / d z where the
+    problem simulates spin-outs (else None), and the rest states and whether each vehicle stopped.
+
+    Spin-outs make the forward-mode Jacobian about 15 residual evaluations; differences along their
+    steps cost about 2 and give the residuals too (:func:`difference_jacobian`), so each trial gets
+    both from one loop of spin-outs, the only one in the compiled search. Without spin-outs the
+    Jacobian is cheap, and taken in forward mode where it is needed."""
+    if structure.trajectories:
+        return difference_jacobian(structure, known, evidence, z, scale, hi)
+    theta = z * scale
+    prediction = predict(structure, known, theta)
+    r = residuals_from_prediction(structure, evidence, theta, prediction)
+    return r, None, prediction.rest, prediction.stopped
 
 
 def _distance_to_minimum(gradient: Array, J: Array) -> Array:
@@ -268,17 +294,6 @@ def least_squares(
     def fun(z):
         return residuals(structure, known, evidence, z * scale)
 
-    def residuals_at(z):
-        """r(z), and d r / d z where the problem simulates spin-outs, else None.
-
-        Spin-outs make the forward-mode Jacobian about 15 residual evaluations; differences along
-        their steps cost about 2 and give the residuals too (:func:`difference_jacobian`), so each
-        trial gets both from one loop of spin-outs, the only one in the compiled search. Without
-        spin-outs the Jacobian is cheap, and taken in forward mode where a trial is accepted."""
-        if structure.trajectories:
-            return difference_jacobian(structure, known, evidence, z, scale, hi)
-        return fun(z), None
-
     def jacobian_at(z, accept, J_z, J):
         if J_z is not None:
             return jnp.where(accept, J_z, J)
@@ -290,6 +305,8 @@ def least_squares(
         z=z0,
         r=jnp.zeros(n_r),
         J=jnp.zeros((n_r, z0.shape[0])),
+        rest=jnp.zeros((2, 3)),
+        stopped=jnp.zeros(2, dtype=bool),
         cost=jnp.asarray(jnp.inf),
         trial=z0,
         predicted=jnp.asarray(0.0),
@@ -313,14 +330,23 @@ def least_squares(
         # Levenberg-Marquardt trials (accepted by the gain ratio). The Jacobian comes with the
         # residuals where the problem simulates spin-outs; otherwise it is taken only where the
         # point is accepted.
-        r_t, J_t = residuals_at(s.trial)
+        r_t, J_t, rest_t, stopped_t = search_point(structure, known, evidence, s.trial, scale, hi)
         c_t = _finite_cost(r_t)
         in_lm = s.passes > adam_steps
         rho = (s.cost - c_t) / jnp.maximum(s.predicted, 1e-300)
         lm_accept = jnp.isfinite(c_t) & (c_t < s.cost) & (rho > 0)
         accept = jnp.where(in_lm, lm_accept, c_t < s.cost)
         J = jacobian_at(s.trial, accept, J_t, s.J)
-        z, r, cost = (jnp.where(accept, new, old) for new, old in ((s.trial, s.z), (r_t, s.r), (c_t, s.cost)))
+        z, r, cost, rest, stopped = (
+            jnp.where(accept, new, old)
+            for new, old in (
+                (s.trial, s.z),
+                (r_t, s.r),
+                (c_t, s.cost),
+                (rest_t, s.rest),
+                (stopped_t, s.stopped),
+            )
+        )
         damping, nu = _nielsen_damping(s.damping, s.nu, rho, in_lm, lm_accept)
 
         gradient = J.T @ r
@@ -360,6 +386,8 @@ def least_squares(
             z,
             r,
             J,
+            rest,
+            stopped,
             cost,
             trial,
             predicted,
@@ -386,6 +414,8 @@ def least_squares(
         residual_evaluations=state.passes - state.jacobians,
         edm=state.edm,
         stop=jnp.where(state.done, state.stop, 0),
+        rest=state.rest,
+        stopped=state.stopped,
     )
 
 
@@ -395,6 +425,8 @@ class _LMState(NamedTuple):
     z: Array
     r: Array
     J: Array
+    rest: Array
+    stopped: Array
     cost: Array
     trial: Array
     predicted: Array
