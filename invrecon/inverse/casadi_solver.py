@@ -32,6 +32,7 @@ import casadi
 import jax
 import numpy as np
 
+from invrecon.inverse.export_cache import exported_call
 from invrecon.inverse.problem import Problem, residuals
 from invrecon.inverse.solvers import residuals_and_jacobian
 
@@ -89,16 +90,28 @@ def _scaled_residuals_and_jacobian(structure, known, evidence, z, scale):
     return residuals_and_jacobian(lambda x: residuals(structure, known, evidence, x * scale), z)
 
 
+def model_calls(problem: Problem, start) -> tuple[tuple, tuple]:
+    """The two compiled functions :func:`solve_casadi` calls, as
+    :func:`invrecon.inverse.export_cache.prefetch` takes them (the residuals and Jacobian first, the
+    larger), at the scaled ``start``."""
+    fixed = (problem.known, problem.evidence, np.asarray(start, dtype=float) / problem.scale, problem.scale)
+    static = (problem.structure,)
+    return (_scaled_residuals_and_jacobian, static, fixed), (_scaled_residuals, static, fixed)
+
+
 class _Model:
     """The JAX residuals (and Jacobian) of a problem at the scaled unknowns, cached for the last point.
 
     The objective alone needs only r (a line-search trial point, about 1/20 of the cost of r and J);
     the gradient needs (r, J), computed together and kept, so a point whose objective and gradient
-    are both asked for costs one residual-and-Jacobian evaluation (plus the cheap r before it).
+    are both asked for costs one residual-and-Jacobian evaluation (plus the cheap r before it). Both
+    go through exported artefacts where the compilation cache is on
+    (:func:`invrecon.inverse.export_cache.exported_call`), so that a warm process does not trace them.
     """
 
     def __init__(self, problem: Problem):
-        self._args = (problem.structure, problem.known, problem.evidence)
+        self._static = (problem.structure,)
+        self._fixed = (problem.known, problem.evidence)
         self._scale = problem.scale
         self._z_r: np.ndarray | None = None
         self._z_J: np.ndarray | None = None
@@ -111,7 +124,7 @@ class _Model:
         if self._z_r is None or not np.array_equal(z, self._z_r):
             if self._z_J is not None and np.array_equal(z, self._z_J):
                 return self._r_J
-            self._r = np.asarray(_scaled_residuals(*self._args, z, self._scale))
+            self._r = np.asarray(exported_call(_scaled_residuals, self._static, *self._fixed, z, self._scale))
             self._z_r = np.array(z, copy=True)
             self.residual_evaluations += 1
         return self._r
@@ -119,7 +132,7 @@ class _Model:
     def __call__(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(r, dr/dz) at z; one JAX residual-and-Jacobian evaluation unless z is the last point."""
         if self._z_J is None or not np.array_equal(z, self._z_J):
-            r, J = _scaled_residuals_and_jacobian(*self._args, z, self._scale)
+            r, J = exported_call(_scaled_residuals_and_jacobian, self._static, *self._fixed, z, self._scale)
             self._r_J, self._J = np.asarray(r), np.asarray(J)
             self._z_J = np.array(z, copy=True)
             self.evaluations += 1

@@ -458,13 +458,21 @@ def _prefetch(problem: Problem, method: str) -> list[threading.Thread | None]:
     """Load the compiled functions the search and the intervals will call (:func:`prefetch`) in
     background threads while the crash3 estimate runs: the Levenberg-Marquardt loop (which also gives
     the objectives of the turn-count seeds, :func:`start_objectives`, and ends with the residuals,
-    their Jacobian and the rest states at its optimum), or for IPOPT the rest states at a point; and
-    the derived quantities with their Jacobian."""
+    their Jacobian and the rest states at its optimum), or for IPOPT its two callbacks' functions
+    (:func:`invrecon.inverse.casadi_solver.model_calls`) and the rest states at a point; and the
+    derived quantities with their Jacobian."""
     theta = np.asarray(problem.start, dtype=float)
     fixed = (problem.known, problem.evidence)
     derived = prefetch((_derived_at, (problem.structure,), (*fixed, theta)))
     if method != "optax":
-        return [prefetch((_rests, (problem.structure,), (problem.known, theta))), derived]
+        from invrecon.inverse.casadi_solver import model_calls
+
+        jacobian, plain = model_calls(problem, theta)
+        return [
+            prefetch(jacobian),
+            prefetch(plain, (_rests, (problem.structure,), (problem.known, theta))),
+            derived,
+        ]
     bounds = (problem.lower, problem.upper, problem.scale)
     limit = np.asarray(problem.case.solve.max_iterations)
     return [prefetch((least_squares_jit, (problem.structure,), (*fixed, theta, *bounds, limit))), derived]
