@@ -9,10 +9,9 @@ static arguments, argument shapes, version of the code and ``XLA_FLAGS`` (which 
 functions are traced, :func:`invrecon.autodiff.forward_jacobian`), next to the compilation cache.
 
 Even answered by the cache, compiling a large artefact reads its machine code back, which takes
-about 0.2 s per MB on a CPU core (the forward-mode Jacobian at the solve's optimum, its largest, about
-2 s). Each
-is compiled once per process and kept; :func:`prefetch` starts that in a background thread, so that
-the caller can do other work meanwhile.
+about 0.2 s per MB on a CPU core (a forward-mode Jacobian through the spin-outs, the largest kind,
+about 2 s). Each is compiled once per process and kept; :func:`prefetch` starts that in a
+background thread, so that the caller can do other work meanwhile.
 
 Processes that share the folder (a batch's workers) take a lock per artefact while one of them makes
 and compiles it, so that each function is compiled once, not once a process (:func:`_made`).
@@ -91,8 +90,8 @@ def prefetch(*calls: tuple) -> threading.Thread | None:
     thread, so that a later :func:`exported_call` with arguments of the same shapes finds each ready;
     nothing where the compilation cache is off.
 
-    Reading a large compiled function back from the cache takes seconds (the forward-mode Jacobian
-    at the solve's optimum: about 2 s on a CPU core); started while the caller does other work (the
+    Reading a large compiled function back from the cache takes seconds (a forward-mode Jacobian
+    through the spin-outs: about 2 s on a CPU core); started while the caller does other work (the
     crash3 estimate before the search), it costs the caller nothing where a core is free. A failure
     is left to the later call, which then makes the plain call. Returns the thread (join it before
     the process ends), or None.
