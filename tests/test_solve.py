@@ -107,14 +107,20 @@ def test_noise_free_round_trip_recovers_the_true_speeds(solved):
         assert speed.lo < TRUE_SPEED < speed.hi
 
 
-def test_the_searchs_difference_jacobian_is_forward_modes(solved, problem):
+@pytest.fixture(scope="module")
+def differences(problem):
+    """The search's evaluation at the scaled unknowns z: r, d r / d z, the rests and whether each stopped."""
+    fixed, scale, hi = (problem.known, problem.evidence), problem.scale, problem.upper / problem.scale
+    return jax.jit(lambda z: difference_jacobian(problem.structure, *fixed, z, scale, hi))
+
+
+def test_the_searchs_difference_jacobian_is_forward_modes(solved, problem, differences):
     # The search differences runs that take the steps of the run at the point (forward mode holds
     # them too), and the intervals take the search's Jacobian at its optimum: it must be forward
     # mode's. Off the optimum as well: 3 % faster on both cars.
     fixed = (problem.known, problem.evidence)
-    scale, hi = problem.scale, problem.upper / problem.scale
+    scale = problem.scale
     exact_jacobian = jax.jit(lambda t: forward_jacobian(lambda u: residuals(problem.structure, *fixed, u), t))
-    differences = jax.jit(lambda z: difference_jacobian(problem.structure, *fixed, z, scale, hi))
     for theta in (solved.theta, solved.theta * np.where(np.arange(len(solved.theta)) < 2, 1.03, 1.0)):
         theta = jnp.asarray(theta)
         r_exact, exact = exact_jacobian(theta)
@@ -132,7 +138,7 @@ def test_the_searchs_difference_jacobian_is_forward_modes(solved, problem):
         assert np.max(np.abs(J - exact) / largest) < 1e-5
 
 
-def test_the_search_ends_with_the_residuals_jacobian_and_rests_at_its_optimum(solved, problem):
+def test_the_search_ends_with_the_residuals_jacobian_and_rests_at_its_optimum(solved, problem, differences):
     # The intervals and the table's rests come from the search's last point (no program of their
     # own): they must be those of that very point.
     start = np.asarray(solved.theta)
@@ -148,8 +154,7 @@ def test_the_search_ends_with_the_residuals_jacobian_and_rests_at_its_optimum(so
         np.asarray(problem.case.solve.max_iterations),
     )
     assert bool(run.converged)
-    scale, hi = problem.scale, problem.upper / problem.scale
-    differences = jax.jit(lambda z: difference_jacobian(problem.structure, *fixed, z, scale, hi))
+    scale = problem.scale
     r, J, rest, stopped = differences(np.asarray(run.theta) / scale)
     J = np.asarray(J) / np.asarray(scale)[None, :]
     np.testing.assert_allclose(run.residuals, r, atol=1e-9)
