@@ -219,6 +219,9 @@ class Result:
     """Evaluations of the residuals alone (rejected trials, line-search points)."""
     misfit: Misfit | None = None
     """The fit to the evidence (None for the closed form, which has no residuals)."""
+    jacobian: np.ndarray | None = None
+    """d r / d theta [1/SI] of the weighted residuals at ``theta``, the one the intervals took (the
+    solver's at its optimum; None for the closed form)."""
 
     @property
     def fit_ok(self) -> bool:
@@ -756,6 +759,7 @@ def _assemble(problem, method, ok, message, optimum, objective, basins, estimate
         evaluations=evaluations[0],
         residual_evaluations=evaluations[1],
         misfit=misfit_summary(residual_map, len(problem.unknowns)),
+        jacobian=np.asarray(jacobian),
     )
 
 

@@ -676,7 +676,12 @@ def sample_posterior(
         result = solve_problem(problem)
     structure, known, evidence = problem.structure, problem.known, problem.evidence
     mode = np.asarray(result.theta, float)
-    jacobian = np.asarray(exported_call(residual_jacobian, (structure,), known, evidence, jnp.asarray(mode)))
+    # The solve's own Jacobian at its optimum (its intervals' one) where it has one, so that no other
+    # program runs the spin-outs there.
+    jacobian = result.jacobian
+    if jacobian is None:
+        jacobian = exported_call(residual_jacobian, (structure,), known, evidence, jnp.asarray(mode))
+    jacobian = np.asarray(jacobian)
     _, laplace_warnings = laplace_covariance(problem, jacobian)
     precision = jacobian.T @ jacobian
     lower, upper = np.asarray(problem.lower), np.asarray(problem.upper)
