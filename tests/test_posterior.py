@@ -11,6 +11,7 @@ sd / sqrt(2 ESS) for a normal, about 5 % at an ESS of 1,000.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import math
 import os
@@ -30,6 +31,7 @@ from invrecon.cli import app
 from invrecon.cli.posterior import POSTERIOR_METHODS
 from invrecon.inverse import build_problem, solve_problem
 from invrecon.inverse.result import Z95
+from invrecon.uncertainty import posterior as posterior_module
 from invrecon.uncertainty.posterior import (
     METHODS,
     PARETO_K_LIMIT,
@@ -138,6 +140,25 @@ def test_the_residuals_are_affine_in_the_speeds(linear):
     ]
     assert np.allclose(jacobian[0], jacobian[1], rtol=1e-9, atol=1e-12)
     assert laplace_invalid(problem, result, jacobian[0]) is None
+
+
+def test_the_samplers_start_from_the_solves_own_jacobian(linear, monkeypatch):
+    # The Laplace approximation the samplers start from takes the Jacobian the solve's intervals took
+    # (forward mode's here: no spin-outs); they compile none of their own where the result has one,
+    # and a result without one gets forward mode's.
+    problem, result = linear
+    exact = residual_jacobian(problem.structure, problem.known, problem.evidence, jnp.asarray(result.theta))
+    np.testing.assert_allclose(result.jacobian, np.asarray(exact), rtol=1e-9, atol=1e-12)
+
+    def refuse(*args):
+        raise AssertionError("the samplers took a Jacobian of their own")
+
+    monkeypatch.setattr(posterior_module, "residual_jacobian", refuse)
+    found = sample_posterior(problem, "importance", 200, seed=0, result=result)
+    assert found.method == "importance" and found.fallback is None
+    without = dataclasses.replace(result, jacobian=None)
+    with pytest.raises(AssertionError, match="of their own"):
+        sample_posterior(problem, "importance", 200, seed=0, result=without)
 
 
 def test_both_samplers_recover_the_exact_posterior_of_a_linear_case(linear):
