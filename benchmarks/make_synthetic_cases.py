@@ -97,7 +97,7 @@ _SOLVE = """\
 unknowns = ["speed.accord", "speed.crown_victoria", "restitution", "impulse_ratio_fraction", "friction"]
 surface = "asphalt_dry"              # friction prior 0.70 +- 0.05 (priors/friction.csv)
 crush_energy_sd = 0.15               # CRASH3 energy of the profiles, 15 % (stiffness, measurement)
-starts = 1                           # the crash3 start only (keeps the tests fast)
+starts = 1                           # the main start only (keeps the tests fast)
 # restitution and impulse_ratio_fraction: the default priors of priors/impact.csv (0.10 +- 0.07,
 # 0.90 +- 0.10); the truth is at the prior centres, so that the Laplace intervals' coverage can be
 # checked against simulated noise (tests/test_solve_synthetic.py).

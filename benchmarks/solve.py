@@ -3,11 +3,12 @@
 Measures, in one run on this machine, after compilation (reported separately, once per problem
 structure):
 
-- ``solve_problem(problem, method)`` for each method: ``optax`` (the crash3 start to convergence and,
-  in parallel threads, the secondary start that looks for another basin; the case's ``solve.starts``
-  = 2, and again with 3), ``casadi`` (IPOPT from the crash3 start) and ``crash3`` (SPIN2, the
-  trajectory option and the momentum split), each with its Laplace intervals and diagnostics;
-- the optax + Levenberg-Marquardt main start alone (one start from the crash3 estimate, no basin
+- ``solve_problem(problem, method)`` for each method: ``optax`` (the main start, fitted to the crash3
+  estimate, to convergence and, in parallel threads, the secondary start that looks for another basin;
+  the case's ``solve.starts`` = 2, and again with 3), ``casadi`` (IPOPT from the fitted start) and
+  ``crash3`` (SPIN2, the trajectory option and the momentum split), each with its Laplace intervals and
+  diagnostics;
+- the optax + Levenberg-Marquardt main start alone (one start, fitted to the crash3 estimate, no basin
   search), unbatched against the same start under ``vmap`` (with spin-outs both evaluate the residuals
   and the Jacobian together at every trial; without, the unbatched search skips the Jacobian at a
   rejected trial);
@@ -37,6 +38,7 @@ from invrecon.config import enable_float64
 from invrecon.inverse import build_problem, crash3_estimate, multi_start, solve_problem
 from invrecon.inverse.casadi_solver import solve_casadi
 from invrecon.inverse.problem import SPEED_KIND
+from invrecon.inverse.result import _separation_fitted
 from invrecon.inverse.solvers import solve_starts
 
 enable_float64()
@@ -66,15 +68,16 @@ def median_time(function, repeats: int):
     return value, statistics.median(times)
 
 
-def crash3_start(problem) -> np.ndarray:
-    """The first start of ``solve_problem``: the case's start with the crash3 impact speeds."""
+def main_start_point(problem) -> np.ndarray:
+    """The first start of ``solve_problem``: the case's start with the crash3 impact speeds, fitted to the
+    crash3 estimate's separation velocities (``invrecon.inverse.result._separation_fitted``)."""
     estimate = crash3_estimate(problem)
     start = np.array(problem.start, dtype=float)
     lower, upper = np.asarray(problem.lower), np.asarray(problem.upper)
     for i, unknown in enumerate(problem.unknowns):
         if unknown.kind == SPEED_KIND:
             start[i] = float(np.clip(estimate.impact_speed[unknown.vehicle], lower[i], upper[i]))
-    return start
+    return _separation_fitted(problem, estimate, start)
 
 
 def _speeds(theta, problem) -> str:
@@ -89,7 +92,7 @@ def main() -> None:
     case = load_case(CASE)
     problem = build_problem(case)
     three = build_problem(case.model_copy(update={"solve": case.solve.model_copy(update={"starts": 3})}))
-    start = crash3_start(problem)
+    start = main_start_point(problem)
     limit = problem.case.solve.max_iterations
     rows = []
 
@@ -130,7 +133,7 @@ def main() -> None:
 
     rows.append(
         (
-            "optax + LM main start alone (crash3 start, no basin search)",
+            "optax + LM main start alone (fitted start, no basin search)",
             f"{t_lm:.2f} s ({goal}: {'met' if t_lm < GOAL_FULL_SOLVE else 'not met'}); "
             f"{lm_counts(lm)}, {int(lm.iterations[0])} LM iterations",
         )
@@ -155,7 +158,7 @@ def main() -> None:
         )
     rows.append(
         (
-            "IPOPT alone (solve_casadi, crash3 start)",
+            "IPOPT alone (solve_casadi, fitted start)",
             f"{t_ipopt:.2f} s; {ipopt.callback_calls} callback calls -> {ipopt.evaluations} r+J and "
             f"{ipopt.residual_evaluations} r-only evaluations, {ipopt.iterations} iterations, "
             f"{ipopt.return_status}",

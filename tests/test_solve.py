@@ -283,8 +283,8 @@ def test_payload_has_the_documented_keys(solved):
 
 
 def test_the_secondary_start_is_seeded_by_another_turn_count(solved, problem):
-    # The default solve.starts = 2: the crash3 start and one seed, the best-fitting neighbouring turn
-    # count (its objective within SEED_OBJECTIVE_RATIO of the main start's).
+    # The default solve.starts = 2: the fitted main start and one seed about the crash3 start, the
+    # best-fitting neighbouring turn count (its objective within SEED_OBJECTIVE_RATIO of the crash3 start's).
     assert "best of 2 starts" in solved.message
     estimate = crash3_estimate(problem)
     start = np.array(problem.start, dtype=float)

@@ -7,8 +7,8 @@ x0.9 and x1.1, the tire cornering stiffness x0.85 and x1.15. Measurement noise a
 sds is added. The rest positions move by up to 12 ft, so the optimum does not fit the evidence
 exactly (weighted residuals up to 3 to 5 sd), and the trajectories' fixed step makes the objective
 rough there (docs/inverse.md, "Solver"). Each variant is solved as ``invrecon solve`` solves it
-(``solve_problem`` with the default method: the crash3 start and one secondary start); all share one
-static structure, so the solve compiles once for the module.
+(``solve_problem`` with the default method: the main start, fitted to the crash3 estimate, and one
+secondary start); all share one static structure, so the solve compiles once for the module.
 """
 
 import dataclasses

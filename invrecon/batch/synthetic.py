@@ -332,7 +332,7 @@ def _case_text(draw: dict, rests: list[str], depths: list[list[float]], label: s
         f"unknowns = {json.dumps(list(UNKNOWNS))}\n"
         'surface = "asphalt_dry"\n'
         f"crush_energy_sd = {CRUSH_ENERGY_SD}\n"
-        "starts = 1                           # the crash3 start: the headings keep their whole turns\n"
+        "starts = 1                           # the main start only: the headings keep their whole turns\n"
         f"{solve_vehicles}\n[solve.truth]\n{truth}"
     )
 

@@ -87,10 +87,17 @@ converged starts all miss the evidence (:func:`_rescued`)."""
 RESCUE_STARTS = 3
 """Starts, the lowest of that screening, run to convergence by the rescue."""
 
+FITTED_START_VELOCITY_SD = 0.3
+"""[m/s] The sd with which the fitted start (:func:`_separation_fitted`) takes the crash3 estimate's
+separation velocity components: a weight of the start's fit, not evidence of the solve."""
+
+FITTED_START_YAW_RATE_SD = math.radians(5.0)
+"""[rad/s] The same for the crash3 estimate's separation yaw rates."""
+
 SEED_OBJECTIVE_RATIO = 10.0
-"""A candidate seeds a secondary start only where its objective is at most this many times the main
-start's: from points that fit far worse, the narrow valleys of the rest positions are not reached in
-``SECONDARY_ITERATIONS``."""
+"""A candidate seeds a secondary start only where its objective is at most this many times the crash3
+start's (:func:`_screened_starts`): from points that fit far worse, the narrow valleys of the rest
+positions are not reached in ``SECONDARY_ITERATIONS``."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -359,9 +366,10 @@ def solve_problem(problem: Problem, method: str = "optax") -> Result:
     """Reconstruct a problem with ``method`` (``optax``, ``casadi`` or ``crash3``).
 
     ``optax``: multi-start least squares (:func:`invrecon.inverse.solvers.least_squares`) from the
-    crash3 estimate and a spread of speeds; ``casadi``: IPOPT on the same objective with JAX's exact
-    gradient (:func:`invrecon.inverse.casadi_solver.solve_casadi`), from the crash3 estimate only;
-    ``crash3``: the closed-form estimate alone (no intervals).
+    crash3 estimate fitted to its separation velocities (:func:`_separation_fitted`) and a spread of
+    speeds; ``casadi``: IPOPT on the same objective with JAX's exact gradient
+    (:func:`invrecon.inverse.casadi_solver.solve_casadi`), from the fitted start only; ``crash3``: the
+    closed-form estimate alone (no intervals).
 
     Where the compilation cache is on (:mod:`invrecon.config`), the compiled search and interval
     functions are read back in background threads while the crash3 estimate runs
@@ -404,12 +412,14 @@ def _solve(problem: Problem, method: str) -> Result:
     start = np.array(problem.start, dtype=float)
     speed_slots = [i for i, u in enumerate(problem.unknowns) if u.kind == SPEED_KIND]
     lower, upper = np.asarray(problem.lower), np.asarray(problem.upper)
+    crash3_start = None
     if estimate is not None:
         for i in speed_slots:
             start[i] = float(np.clip(estimate.impact_speed[problem.unknowns[i].vehicle], lower[i], upper[i]))
+        crash3_start, start = start, _separation_fitted(problem, estimate, start)
     if method == "casadi":
         return _casadi_result(problem, start, speed_slots, estimate, crash3_note)
-    batch = _solve_starts(problem, estimate, start, speed_slots, problem.case.solve.starts)
+    batch = _solve_starts(problem, estimate, start, speed_slots, problem.case.solve.starts, crash3_start)
     batch = _rescued(problem, batch)
     objectives = np.asarray(batch.objective)
     converged = np.asarray(batch.converged)
@@ -459,30 +469,32 @@ def _solve(problem: Problem, method: str) -> Result:
 
 def _prefetch(problem: Problem, method: str) -> list[threading.Thread | None]:
     """Load the compiled functions the search and the intervals will call (:func:`prefetch`) in
-    background threads while the crash3 estimate runs: the Levenberg-Marquardt loop (which also gives
-    the objectives of the turn-count seeds, :func:`start_objectives`, and ends with the residuals,
-    their Jacobian and the rest states at its optimum), or for IPOPT its two callbacks' functions
+    background threads while the crash3 estimate runs: the Levenberg-Marquardt loop (which also fits
+    the main start, :func:`_separation_fitted`, gives the objectives of the turn-count seeds,
+    :func:`start_objectives`, and ends with the residuals, their Jacobian and the rest states at its
+    optimum), or for IPOPT its two callbacks' functions
     (:func:`invrecon.inverse.casadi_solver.model_calls`) and the rest states at a point; and the
     derived quantities with their Jacobian."""
     theta = np.asarray(problem.start, dtype=float)
     fixed = (problem.known, problem.evidence)
+    bounds = (problem.lower, problem.upper, problem.scale)
+    limit = np.asarray(problem.case.solve.max_iterations)
+    search = (least_squares_jit, (problem.structure,), (*fixed, theta, *bounds, limit))
     derived = prefetch((_derived_at, (problem.structure,), (*fixed, theta)))
     if method != "optax":
         from invrecon.inverse.casadi_solver import model_calls
 
         jacobian, plain = model_calls(problem, theta)
         return [
-            prefetch(jacobian),
+            prefetch(search, jacobian),
             prefetch(plain, (_rests, (problem.structure,), (problem.known, theta))),
             derived,
         ]
-    bounds = (problem.lower, problem.upper, problem.scale)
-    limit = np.asarray(problem.case.solve.max_iterations)
-    return [prefetch((least_squares_jit, (problem.structure,), (*fixed, theta, *bounds, limit))), derived]
+    return [prefetch(search), derived]
 
 
 def _casadi_result(problem, start, speed_slots, estimate, crash3_note) -> Result:
-    """IPOPT from the crash3 start (one start: no search for another basin)."""
+    """IPOPT from the fitted start (:func:`_separation_fitted`; one start: no search for another basin)."""
     from invrecon.inverse.casadi_solver import solve_casadi
 
     out = solve_casadi(problem, start)
@@ -512,10 +524,17 @@ def _casadi_result(problem, start, speed_slots, estimate, crash3_note) -> Result
 
 
 def _solve_starts(
-    problem: Problem, estimate: Crash3Estimate | None, start: np.ndarray, speed_slots: list[int], count: int
+    problem: Problem,
+    estimate: Crash3Estimate | None,
+    start: np.ndarray,
+    speed_slots: list[int],
+    count: int,
+    crash3_start: np.ndarray | None = None,
 ) -> LeastSquaresResult:
-    """The main start (the crash3 estimate) to convergence, and up to ``count - 1`` secondary starts
-    (:func:`_screened_starts`) for at most ``SECONDARY_ITERATIONS`` iterations each.
+    """The main start (fitted to the crash3 estimate, :func:`_separation_fitted`) to convergence, and
+    up to ``count - 1`` secondary starts (:func:`_screened_starts` about ``crash3_start``, the crash3
+    speeds with the other unknowns at their priors' centres, or where there is none about ``start``)
+    for at most ``SECONDARY_ITERATIONS`` iterations each.
 
     The main start runs in a thread of its own while the seeds are found; then the secondary starts
     run in threads of their own (:func:`solve_starts`), beside it. Where
@@ -524,9 +543,12 @@ def _solve_starts(
     """
     limit = problem.case.solve.max_iterations
     cap = min(SECONDARY_ITERATIONS, limit)
+    reference = start if crash3_start is None else crash3_start
 
     def secondary():
-        seeds = _screened_starts(problem, estimate, start, speed_slots, count - 1) if count > 1 else start[:0]
+        seeds = (
+            _screened_starts(problem, estimate, reference, speed_slots, count - 1) if count > 1 else start[:0]
+        )
         return solve_starts(problem, seeds, [cap] * len(seeds)) if len(seeds) else None
 
     if solve_threads() <= 1:
@@ -617,14 +639,14 @@ def _rescued(problem: Problem, batch: LeastSquaresResult) -> LeastSquaresResult:
 def _screened_starts(
     problem: Problem, estimate: Crash3Estimate | None, start: np.ndarray, speed_slots: list[int], count: int
 ) -> np.ndarray:
-    """Up to ``count`` seeds for the secondary starts, lowest objective first.
+    """Up to ``count`` seeds for the secondary starts, lowest objective first, about ``start`` (the
+    crash3 speeds, the other unknowns at their priors' centres).
 
     First the crash3 estimates with one more or one less turn of either vehicle's rest heading
     (:func:`invrecon.inverse.crash3.turn_variants`, inside the bounds: other basins by construction);
     where those are too few, a Sobol screening of the impact speeds over their bounds (kept where some
-    speed differs by more than ``SCREEN_SEPARATION`` from the main start's and the seeds' before it).
-    Either is kept only where its objective is at most ``SEED_OBJECTIVE_RATIO`` times the main
-    start's.
+    speed differs by more than ``SCREEN_SEPARATION`` from ``start``'s and the seeds' before it).
+    Either is kept only where its objective is at most ``SEED_OBJECTIVE_RATIO`` times ``start``'s.
     """
     lower, upper = np.asarray(problem.lower), np.asarray(problem.upper)
     turned = [start]
@@ -650,6 +672,72 @@ def _screened_starts(
         if all(np.max(np.abs(ratio - 1.0)) > SCREEN_SEPARATION for ratio in ratios):
             chosen.append(screened[k])
     return np.array(chosen).reshape(-1, len(start))
+
+
+def _separation_fitted(problem: Problem, estimate: Crash3Estimate, start: np.ndarray) -> np.ndarray:
+    """The main start of the search: ``start`` (the crash3 speeds, the other unknowns at their priors'
+    centres) with every unknown fitted so that the impact gives the crash3 estimate's separation
+    velocities and yaw rates, where those come from its trajectory option and the problem simulates
+    spin-outs; else ``start``.
+
+    The trajectory option finds the separation velocities whose spin-outs end at the rests (with the
+    start's friction and wheels), and the linear momentum the speeds that give them; but with the
+    restitution, the impulse ratio and the other unknowns at their priors' centres the impact model
+    separates the vehicles otherwise, and the spin-outs from ``start`` end far from the rests
+    (objectives of thousands where the optimum's is a few), from where the search can end in another
+    basin. The fit is the search itself (the same compiled loop: nothing more to compile) on the
+    case's evidence with the estimate's separation velocities (sd :data:`FITTED_START_VELOCITY_SD` per
+    component) and yaw rates (:data:`FITTED_START_YAW_RATE_SD`) in place of the rests (a measured
+    separation is kept); the spin-outs still run, but their residuals are switched off. On the first
+    60 synthetic cases of seed 0 its objective is below ``start``'s in every case, and a search from
+    it misses the optimum in 3 where one from ``start`` misses it in 8 (docs/inverse.md).
+    """
+    if estimate.separation_measured or not problem.structure.trajectories:
+        return start
+    evidence = problem.evidence
+    moving = np.zeros(2)
+    moving[[slot for slot, _ in problem.moving]] = 1.0
+
+    def filled(measured, weight, sd, value, default_sd):
+        weight = np.asarray(weight, dtype=float)
+        kept = weight > 0
+        return (
+            np.where(kept.reshape(-1, *(1,) * (np.ndim(measured) - 1)), measured, value),
+            np.where(kept, sd, default_sd),
+            np.where(kept, weight, moving),
+        )
+
+    velocity, velocity_sd, velocity_weight = filled(
+        evidence.separation_velocity,
+        evidence.separation_velocity_weight,
+        evidence.separation_velocity_sd,
+        np.asarray(estimate.separation_velocity, dtype=float),
+        FITTED_START_VELOCITY_SD,
+    )
+    yaw_rate, yaw_rate_sd, yaw_rate_weight = filled(
+        evidence.separation_yaw_rate,
+        evidence.separation_yaw_rate_weight,
+        evidence.separation_yaw_rate_sd,
+        np.asarray(estimate.separation_yaw_rate, dtype=float),
+        FITTED_START_YAW_RATE_SD,
+    )
+    separation = dataclasses.replace(
+        problem,
+        evidence=dataclasses.replace(
+            evidence,
+            rest_weight=np.zeros_like(np.asarray(evidence.rest_weight)),
+            separation_velocity=velocity,
+            separation_velocity_sd=velocity_sd,
+            separation_velocity_weight=velocity_weight,
+            separation_yaw_rate=yaw_rate,
+            separation_yaw_rate_sd=yaw_rate_sd,
+            separation_yaw_rate_weight=yaw_rate_weight,
+        ),
+    )
+    fitted = np.asarray(
+        solve_starts(separation, start[None, :], [problem.case.solve.max_iterations]).theta[0]
+    )
+    return fitted if np.all(np.isfinite(fitted)) else start
 
 
 def _sobol(dimensions: int, count: int) -> np.ndarray:
