@@ -697,43 +697,17 @@ def _separation_fitted(problem: Problem, estimate: Crash3Estimate, start: np.nda
     evidence = problem.evidence
     moving = np.zeros(2)
     moving[[slot for slot, _ in problem.moving]] = 1.0
-
-    def filled(measured, weight, sd, value, default_sd):
-        weight = np.asarray(weight, dtype=float)
+    replaced = {"rest_weight": np.zeros_like(np.asarray(evidence.rest_weight))}
+    for name, value, default_sd in (
+        ("separation_velocity", estimate.separation_velocity, FITTED_START_VELOCITY_SD),
+        ("separation_yaw_rate", estimate.separation_yaw_rate, FITTED_START_YAW_RATE_SD),
+    ):
+        measured, weight = getattr(evidence, name), np.asarray(getattr(evidence, f"{name}_weight"), float)
         kept = weight > 0
-        return (
-            np.where(kept.reshape(-1, *(1,) * (np.ndim(measured) - 1)), measured, value),
-            np.where(kept, sd, default_sd),
-            np.where(kept, weight, moving),
-        )
-
-    velocity, velocity_sd, velocity_weight = filled(
-        evidence.separation_velocity,
-        evidence.separation_velocity_weight,
-        evidence.separation_velocity_sd,
-        np.asarray(estimate.separation_velocity, dtype=float),
-        FITTED_START_VELOCITY_SD,
-    )
-    yaw_rate, yaw_rate_sd, yaw_rate_weight = filled(
-        evidence.separation_yaw_rate,
-        evidence.separation_yaw_rate_weight,
-        evidence.separation_yaw_rate_sd,
-        np.asarray(estimate.separation_yaw_rate, dtype=float),
-        FITTED_START_YAW_RATE_SD,
-    )
-    separation = dataclasses.replace(
-        problem,
-        evidence=dataclasses.replace(
-            evidence,
-            rest_weight=np.zeros_like(np.asarray(evidence.rest_weight)),
-            separation_velocity=velocity,
-            separation_velocity_sd=velocity_sd,
-            separation_velocity_weight=velocity_weight,
-            separation_yaw_rate=yaw_rate,
-            separation_yaw_rate_sd=yaw_rate_sd,
-            separation_yaw_rate_weight=yaw_rate_weight,
-        ),
-    )
+        replaced[name] = np.where(kept.reshape(-1, *(1,) * (np.ndim(measured) - 1)), measured, value)
+        replaced[f"{name}_sd"] = np.where(kept, getattr(evidence, f"{name}_sd"), default_sd)
+        replaced[f"{name}_weight"] = np.where(kept, weight, moving)
+    separation = dataclasses.replace(problem, evidence=dataclasses.replace(evidence, **replaced))
     fitted = np.asarray(
         solve_starts(separation, start[None, :], [problem.case.solve.max_iterations]).theta[0]
     )
