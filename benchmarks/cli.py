@@ -1,10 +1,11 @@
 """Whole commands as a user runs them: fresh processes, with a cold and a warm compilation cache.
 
-Each command runs as ``python -m invrecon.cli ...`` in a new process (so imports, tracing and
-compiling count), first with an empty cache folder (``INVRECON_CACHE_DIR`` pointing at a new temporary
-folder: what a fresh machine sees) and then again with the folder the first run filled (what a user
-sees on the second run). Beside them, the in-process time of a full solve after its compilation, the
-baseline the whole-process times are to be read against, measured in the same run.
+Each command runs as ``python -c "from invrecon.cli import main; ..." ...`` in a new process, from the
+checkout's folder (so imports, tracing and compiling count), first with an empty cache folder
+(``INVRECON_CACHE_DIR`` pointing at a new temporary folder: what a fresh machine sees) and then again
+with the folder the first run filled (what a user sees on the second run). Beside them, the in-process
+time of a full solve after its compilation, the baseline the whole-process times are to be read
+against, measured in the same run.
 
     python benchmarks/cli.py [--repeats N] [--skip-casadi] [--baseline OTHER_CHECKOUT]
 
