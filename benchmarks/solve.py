@@ -38,7 +38,7 @@ from invrecon.config import enable_float64
 from invrecon.inverse import build_problem, crash3_estimate, multi_start, solve_problem
 from invrecon.inverse.casadi_solver import solve_casadi
 from invrecon.inverse.problem import SPEED_KIND
-from invrecon.inverse.result import _separation_fitted
+from invrecon.inverse.result import _crash3_start, _separation_fitted
 from invrecon.inverse.solvers import solve_starts
 
 enable_float64()
@@ -72,12 +72,7 @@ def main_start_point(problem) -> np.ndarray:
     """The first start of ``solve_problem``: the case's start with the crash3 impact speeds, fitted to the
     crash3 estimate's separation velocities (``invrecon.inverse.result._separation_fitted``)."""
     estimate = crash3_estimate(problem)
-    start = np.array(problem.start, dtype=float)
-    lower, upper = np.asarray(problem.lower), np.asarray(problem.upper)
-    for i, unknown in enumerate(problem.unknowns):
-        if unknown.kind == SPEED_KIND:
-            start[i] = float(np.clip(estimate.impact_speed[unknown.vehicle], lower[i], upper[i]))
-    return _separation_fitted(problem, estimate, start)
+    return _separation_fitted(problem, estimate, _crash3_start(problem, estimate))
 
 
 def _speeds(theta, problem) -> str:

@@ -14,6 +14,7 @@ from invrecon.inverse.problem import SPEED_KIND, impact_at
 from invrecon.inverse.result import (
     FITTED_START_VELOCITY_SD,
     FITTED_START_YAW_RATE_SD,
+    _crash3_start,
     _separation_fitted,
 )
 from invrecon.inverse.solvers import start_objectives
@@ -30,14 +31,6 @@ unknowns at their priors' centres) the search ended at a point missing the rests
 def problem():
     text = synthetic_case(SEED, INDEX)
     return build_problem(parse_case(tomllib.loads(text), f"synthetic_{SEED}_{INDEX:05d}.toml"))
-
-
-def _crash3_start(problem, estimate):
-    start = np.array(problem.start, dtype=float)
-    for i, unknown in enumerate(problem.unknowns):
-        if unknown.kind == SPEED_KIND:
-            start[i] = estimate.impact_speed[unknown.vehicle]
-    return start
 
 
 def test_the_fitted_start_gives_the_crash3_separation_velocities_and_fits_the_rests_better(problem):

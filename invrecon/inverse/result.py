@@ -411,12 +411,10 @@ def _solve(problem: Problem, method: str) -> Result:
 
     start = np.array(problem.start, dtype=float)
     speed_slots = [i for i, u in enumerate(problem.unknowns) if u.kind == SPEED_KIND]
-    lower, upper = np.asarray(problem.lower), np.asarray(problem.upper)
     crash3_start = None
     if estimate is not None:
-        for i in speed_slots:
-            start[i] = float(np.clip(estimate.impact_speed[problem.unknowns[i].vehicle], lower[i], upper[i]))
-        crash3_start, start = start, _separation_fitted(problem, estimate, start)
+        crash3_start = _crash3_start(problem, estimate)
+        start = _separation_fitted(problem, estimate, crash3_start)
     if method == "casadi":
         return _casadi_result(problem, start, speed_slots, estimate, crash3_note)
     batch = _solve_starts(problem, estimate, start, speed_slots, problem.case.solve.starts, crash3_start)
@@ -672,6 +670,16 @@ def _screened_starts(
         if all(np.max(np.abs(ratio - 1.0)) > SCREEN_SEPARATION for ratio in ratios):
             chosen.append(screened[k])
     return np.array(chosen).reshape(-1, len(start))
+
+
+def _crash3_start(problem: Problem, estimate: Crash3Estimate) -> np.ndarray:
+    """The case's start with the crash3 impact speeds (each inside its bounds)."""
+    start = np.array(problem.start, dtype=float)
+    lower, upper = np.asarray(problem.lower), np.asarray(problem.upper)
+    for i, unknown in enumerate(problem.unknowns):
+        if unknown.kind == SPEED_KIND:
+            start[i] = float(np.clip(estimate.impact_speed[unknown.vehicle], lower[i], upper[i]))
+    return start
 
 
 def _separation_fitted(problem: Problem, estimate: Crash3Estimate, start: np.ndarray) -> np.ndarray:
