@@ -129,16 +129,30 @@ def enable_compilation_cache(folder: str | Path | None = None) -> Path:
     return path
 
 
+def read_flags(given: str) -> list[str]:
+    """The flags of ``given`` (space-separated) that XLA reads: those before its first word that is
+    not a flag (``--name`` or ``-name``). XLA silently ignores everything from such a word on: of
+    ``"--a=1 b=2 --c=3"`` it takes ``--a`` only."""
+    words = given.split()
+    end = next((k for k, word in enumerate(words) if not word.startswith("-")), len(words))
+    return words[:end]
+
+
 def with_flags(given: str, added: str) -> str:
-    """The flags ``given`` (space-separated), then those of ``added`` whose names ``given`` lacks."""
-    names = {flag.split("=")[0] for flag in given.split()}
-    return " ".join(given.split() + [flag for flag in added.split() if flag.split("=")[0] not in names])
+    """The flags ``given`` (space-separated) with those of ``added`` that XLA does not read in it
+    (:func:`read_flags`, by name), placed where it reads them: after the flags it reads, before the
+    rest of ``given``."""
+    words, read = given.split(), read_flags(given)
+    names = {word.split("=")[0] for word in read}
+    missing = [flag for flag in added.split() if flag.split("=")[0] not in names]
+    return " ".join(read + missing + words[len(read) :])
 
 
 def multi_output_fusion_enabled() -> bool:
     """Whether ``XLA_FLAGS`` asks XLA's CPU compiler for multi-output fusion
-    (:data:`MULTI_OUTPUT_FUSION_FLAG`)."""
-    return MULTI_OUTPUT_FUSION_FLAG.split("=", 1)[1] in os.environ.get("XLA_FLAGS", "")
+    (:data:`MULTI_OUTPUT_FUSION_FLAG`) where XLA reads it (:func:`read_flags`)."""
+    option = MULTI_OUTPUT_FUSION_FLAG.split("=", 1)[1]
+    return any(option in flag for flag in read_flags(os.environ.get("XLA_FLAGS", "")))
 
 
 def multi_output_fusion_environment() -> dict[str, str]:

@@ -29,7 +29,7 @@ from invrecon.batch.synthetic import APPROACH_ANGLE_RANGE, SPEED_RANGE, UNKNOWNS
 from invrecon.batch.worker import SINGLE_THREAD_ENVIRONMENT, limit_threads, solve_chunk
 from invrecon.case import load_case, parse_case
 from invrecon.cli import app
-from invrecon.config import THREADS_VARIABLE, solve_threads
+from invrecon.config import MULTI_OUTPUT_FUSION_VARIABLE, THREADS_VARIABLE, read_flags, solve_threads
 from invrecon.inverse import build_problem, crash3, crash3_estimate, crash3_estimates
 
 from .conftest import ACCORD, CASES
@@ -80,9 +80,13 @@ def _batch(*arguments):
 
 @pytest.fixture(scope="module")
 def local(case_dir, tmp_path_factory):
-    """The uninterrupted batch on one spawned worker process: its summary and rows."""
+    """The uninterrupted batch on one spawned worker process: its summary and rows. The worker runs
+    without multi-output fusion, as do the runs in this process that its rows are compared with (its
+    backend has started, so it keeps its XLA flags): fusion rounds some operations differently."""
     out = tmp_path_factory.mktemp("local") / "results"
-    summary = _batch(case_dir, "--out", out, "--workers", 1)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv(MULTI_OUTPUT_FUSION_VARIABLE, "off")
+        summary = _batch(case_dir, "--out", out, "--workers", 1)
     return summary, read_results(out)
 
 
@@ -355,7 +359,7 @@ def test_a_worker_solves_on_one_thread(monkeypatch):
     assert solve_threads() == (os.cpu_count() or 1)
     limit_threads()
     assert os.environ[THREADS_VARIABLE] == "1" and solve_threads() == 1
-    assert "intra_op_parallelism_threads=1" in os.environ["XLA_FLAGS"]
+    assert "--xla_cpu_multi_thread_eigen=false" in read_flags(os.environ["XLA_FLAGS"])
 
 
 def test_methods_match_the_solver_and_importing_the_command_line_loads_no_jax():

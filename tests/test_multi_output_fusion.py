@@ -16,7 +16,9 @@ from invrecon.config import (
     MULTI_OUTPUT_FUSION_FLAG,
     MULTI_OUTPUT_FUSION_VARIABLE,
     enable_multi_output_fusion,
+    multi_output_fusion_enabled,
     multi_output_fusion_environment,
+    read_flags,
     with_flags,
 )
 from invrecon.units import MPH
@@ -40,6 +42,38 @@ def test_enabling_it_after_the_backend_started_is_an_error(monkeypatch):
     monkeypatch.setenv("XLA_FLAGS", "")
     with pytest.raises(RuntimeError, match="before the first computation"):
         enable_multi_output_fusion()
+
+
+def test_flags_are_added_where_xla_reads_them(monkeypatch):
+    # XLA stops reading XLA_FLAGS at the first word that is not a flag (the common
+    # "intra_op_parallelism_threads=1"): an added flag goes before it, and a flag after it counts as absent.
+    recipe = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+    assert read_flags(recipe) == ["--xla_cpu_multi_thread_eigen=false"]
+    assert with_flags(recipe, MULTI_OUTPUT_FUSION_FLAG).split() == [
+        "--xla_cpu_multi_thread_eigen=false",
+        MULTI_OUTPUT_FUSION_FLAG,
+        "intra_op_parallelism_threads=1",
+    ]
+    monkeypatch.delenv(MULTI_OUTPUT_FUSION_VARIABLE, raising=False)
+    monkeypatch.setenv("XLA_FLAGS", f"{recipe} {MULTI_OUTPUT_FUSION_FLAG}")
+    assert not multi_output_fusion_enabled()
+    assert read_flags(multi_output_fusion_environment()["XLA_FLAGS"])[-1] == MULTI_OUTPUT_FUSION_FLAG
+
+
+def test_a_new_worker_process_runs_with_one_thread_and_the_fusion_flag():
+    # A Dask worker started with the common recipe gets both flags where XLA reads them with its first
+    # chunk; a process whose backend has started keeps its flags.
+    env = {k: v for k, v in os.environ.items() if k != MULTI_OUTPUT_FUSION_VARIABLE}
+    env["XLA_FLAGS"] = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+    code = (
+        "import os; from invrecon.batch.worker import prepare_worker; prepare_worker(); "
+        "print(os.environ['XLA_FLAGS'])"
+    )
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert read_flags(out.stdout) == ["--xla_cpu_multi_thread_eigen=false", MULTI_OUTPUT_FUSION_FLAG]
+    code = "import jax, os; jax.numpy.zeros(1).block_until_ready(); " + code.split("; ", 1)[1]
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    assert MULTI_OUTPUT_FUSION_FLAG not in out.stdout
 
 
 def test_the_batch_workers_thread_flags_join_the_fusion_flag():

@@ -3,9 +3,10 @@
 The process that runs the batch reads every case file (its hash and :func:`structure_key`), groups
 the cases by structure key, splits each group into chunks and hands the chunks to the workers:
 
-- local processes (:class:`concurrent.futures.ProcessPoolExecutor`, spawned, each on one thread:
-  :func:`invrecon.batch.worker.limit_threads`), by default one per CPU core;
-- a Dask distributed cluster, when a scheduler address is given (``distributed.Client``);
+- local processes (:class:`concurrent.futures.ProcessPoolExecutor`, spawned, each on one thread with
+  XLA's multi-output fusion: :func:`invrecon.batch.worker.prepare_worker`), by default one per CPU core;
+- a Dask distributed cluster, when a scheduler address is given (``distributed.Client``; each worker
+  set up the same way with its first chunk, :func:`invrecon.batch.worker.solve_chunk_in_worker`);
 - this process itself, with ``workers = 0`` (no pool: for debugging and profiling).
 
 A worker compiles the solve once per structure and keeps the code for every later case of that
@@ -31,7 +32,7 @@ from typing import Any
 
 from invrecon.batch.cases import BatchInputError, CaseFile, find_case_files
 from invrecon.batch.results import part_files, read_results, remove_temporary_files, write_part
-from invrecon.batch.worker import error_row, limit_threads, solve_chunk
+from invrecon.batch.worker import error_row, prepare_worker, solve_chunk, solve_chunk_in_worker
 
 CHUNK_CASES = 8
 """Cases at most in one chunk (one task of a worker, one part of the results): small enough that
@@ -277,7 +278,7 @@ class _LocalProcesses:
 
     def _start(self) -> ProcessPoolExecutor:
         context = multiprocessing.get_context("spawn")
-        self._pool = ProcessPoolExecutor(self.workers, mp_context=context, initializer=limit_threads)
+        self._pool = ProcessPoolExecutor(self.workers, mp_context=context, initializer=prepare_worker)
         return self._pool
 
     def run(self, chunks: list[list[CaseFile]], method: str) -> Results:
@@ -330,7 +331,9 @@ class _Dask:
 
         futures = {}
         for chunk in chunks:
-            future = self._client.submit(solve_chunk, [_payload(c) for c in chunk], method, pure=False)
+            future = self._client.submit(
+                solve_chunk_in_worker, [_payload(c) for c in chunk], method, pure=False
+            )
             futures[future.key] = (future, chunk)
         for future in dask_completed([f for f, _ in futures.values()]):
             chunk = futures[future.key][1]

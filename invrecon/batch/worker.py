@@ -28,10 +28,10 @@ import time
 import tomllib
 from typing import Any
 
-from invrecon.config import THREADS_VARIABLE, with_flags
+from invrecon.config import THREADS_VARIABLE, multi_output_fusion_environment, with_flags
 
 SINGLE_THREAD_ENVIRONMENT = {
-    "XLA_FLAGS": "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1",
+    "XLA_FLAGS": "--xla_cpu_multi_thread_eigen=false",
     "OMP_NUM_THREADS": "1",
     "OPENBLAS_NUM_THREADS": "1",
     "MKL_NUM_THREADS": "1",
@@ -39,7 +39,8 @@ SINGLE_THREAD_ENVIRONMENT = {
 }
 """The environment of a single-threaded worker: XLA's CPU backend without its Eigen thread pool,
 OpenMP, OpenBLAS and MKL on one thread each, and each solve's starts one after the other
-(:func:`invrecon.config.solve_threads`)."""
+(:func:`invrecon.config.solve_threads`). (The ``intra_op_parallelism_threads=1`` often written beside
+the XLA flag is no XLA flag: XLA stops reading ``XLA_FLAGS`` at it, so the flags after it are lost.)"""
 
 COMPILE_EVENTS = (
     "/jax/core/compile/jaxpr_trace_duration",
@@ -68,6 +69,18 @@ def limit_threads() -> None:
             os.environ[name] = with_flags(os.environ.get(name, ""), value)
         else:
             os.environ.setdefault(name, value)
+
+
+def prepare_worker() -> None:
+    """Set up a worker process: :func:`limit_threads`, and, where JAX's backend has not started yet,
+    XLA's multi-output fusion as the ``invrecon batch`` and ``solve`` commands run with it (unless
+    :data:`invrecon.config.MULTI_OUTPUT_FUSION_VARIABLE` switches it off). A local worker inherits
+    both from the ``invrecon batch`` process; a Dask worker gets them here, with its first chunk."""
+    limit_threads()
+    from jax._src import xla_bridge
+
+    if not xla_bridge.backends_are_initialized():
+        os.environ.update(multi_output_fusion_environment())
 
 
 def _on_event(event: str, duration: float, **_: Any) -> None:
@@ -116,6 +129,13 @@ def solve_chunk(chunk: list[dict[str, Any]], method: str) -> list[dict[str, Any]
     for row in rows:
         row["worker"] = worker
     return rows
+
+
+def solve_chunk_in_worker(chunk: list[dict[str, Any]], method: str) -> list[dict[str, Any]]:
+    """:func:`solve_chunk` in a worker process set up first (:func:`prepare_worker`): the task a Dask
+    worker runs."""
+    prepare_worker()
+    return solve_chunk(chunk, method)
 
 
 def _solved_row(item: dict[str, Any], method: str) -> dict[str, Any]:
