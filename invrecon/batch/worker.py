@@ -74,8 +74,9 @@ def limit_threads() -> None:
 def prepare_worker() -> None:
     """Set up a worker process: :func:`limit_threads`, and, where JAX's backend has not started yet,
     XLA's multi-output fusion as the ``invrecon batch`` and ``solve`` commands run with it (unless
-    :data:`invrecon.config.MULTI_OUTPUT_FUSION_VARIABLE` switches it off). A local worker inherits
-    both from the ``invrecon batch`` process; a Dask worker gets them here, with its first chunk."""
+    :data:`invrecon.config.MULTI_OUTPUT_FUSION_VARIABLE` switches it off). A local worker runs it as
+    it starts (the pool's initializer), a Dask worker with each chunk (:func:`solve_chunk_in_worker`);
+    where the process already has the settings (inherited from ``invrecon batch``), nothing changes."""
     limit_threads()
     from jax._src import xla_bridge
 
