@@ -14,12 +14,15 @@ For each case below: the template's ``[impact]`` speeds and ``[solve.truth]`` ar
    to 0.01 in;
 4. reloads the written file and checks both (rest to 0.006 ft / 0.006 deg, energy to 0.3 %).
 
-``--check`` only verifies that the files on disk are what the script writes.
+``--check`` writes nothing: it checks the files on disk as step 4 does, and that they are what the
+script writes but for a written number's last digit (a value within rounding of a half unit there
+rounds either way under another machine's last bits of floating point).
 """
 
 from __future__ import annotations
 
 import math
+import re
 import string
 import sys
 import tomllib
@@ -288,6 +291,22 @@ def check(text: str, name: str) -> None:
     assert abs(float(jnp.sum(profiles)) / normal - 1.0) < 3e-3, name
 
 
+NUMBER = re.compile(r"-?\d+(?:\.(\d+))?")
+
+
+def same_but_last_digits(written: str, expected: str) -> bool:
+    """Whether two texts are the same but for numbers that differ by at most one unit of the last
+    digit written."""
+    numbers = [list(NUMBER.finditer(text)) for text in (written, expected)]
+    if NUMBER.split(written)[::2] != NUMBER.split(expected)[::2] or len(numbers[0]) != len(numbers[1]):
+        return False
+    for a, b in zip(*numbers, strict=True):
+        unit = 10.0 ** -len(b.group(1) or "")
+        if len(a.group(1) or "") != len(b.group(1) or "") or abs(float(a[0]) - float(b[0])) > 1.5 * unit:
+            return False
+    return True
+
+
 def main(argv: list[str]) -> int:
     only_check = "--check" in argv
     status = 0
@@ -295,7 +314,9 @@ def main(argv: list[str]) -> int:
         text = make(spec)
         check(text, spec["path"].name)
         if only_check:
-            if spec["path"].read_text(encoding="utf-8") != text:
+            written = spec["path"].read_text(encoding="utf-8")
+            check(written, spec["path"].name)
+            if not same_but_last_digits(written, text):
                 print(f"{spec['path'].name}: differs from what the script writes")
                 status = 1
         else:

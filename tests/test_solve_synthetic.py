@@ -21,12 +21,13 @@ from typer.testing import CliRunner
 from invrecon.case import parse_case
 from invrecon.cli import app
 from invrecon.inverse import build_problem, crash3_estimate, solve_problem
-from invrecon.inverse.problem import impact_at
+from invrecon.inverse.problem import approach_energy, impact_at
 from invrecon.inverse.result import Z95, laplace_covariance
 from invrecon.inverse.solvers import least_squares_batch
 from invrecon.models.impact import crash_linear_momentum
+from invrecon.units import FOOT
 
-from .conftest import CASES
+from .conftest import CASES, predict_jit
 
 REAR_END = CASES / "synthetic_offset_rear_end.toml"
 OBLIQUE = CASES / "synthetic_oblique_front_to_side.toml"
@@ -66,6 +67,21 @@ def _speed_slots(problem):
 
 # --------------------------------------------------------------------------------------------------
 # (a) noise-free round trips
+
+
+@pytest.mark.parametrize("key", list(SYNTHETIC))
+def test_the_files_hold_the_forward_chain_at_their_truth(problems, key):
+    # What benchmarks/make_synthetic_cases.py --check verifies: the written rests are the forward
+    # chain at the truth to their rounding (0.01 ft, 0.01 deg), the crush energies (no correction)
+    # add up to the approach work. A change of the forward model that moves a rest shows here.
+    problem = problems[key]
+    prediction = predict_jit(problem.structure, problem.known, problem.truth())
+    difference = np.asarray(prediction.rest) - np.asarray(problem.evidence.rest)
+    assert np.max(np.abs(difference[:, :2])) < 0.006 * FOOT
+    assert np.max(np.abs(difference[:, 2])) < math.radians(0.006)
+    energy = np.sum(np.asarray(problem.evidence.crush_energy / problem.evidence.crush_correction))
+    approach = float(approach_energy(prediction.impact, prediction.restitution))
+    assert energy == pytest.approx(approach, rel=3e-3)
 
 
 @pytest.mark.parametrize("key", list(SYNTHETIC))
