@@ -11,8 +11,9 @@ The command line also keeps JAX's compiled code between runs in a per-user folde
 (:func:`compilation_cache_dir`); a library user switches that on with
 :func:`enable_compilation_cache`. For the commands that simulate spin-outs
 (:data:`MULTI_OUTPUT_FUSION_COMMANDS`) it starts XLA's CPU backend with multi-output fusion
-(:data:`MULTI_OUTPUT_FUSION_FLAG`), which makes the spin-out loops 1.6 to 4 times faster; a library
-user switches that on with :func:`enable_multi_output_fusion` before JAX's first computation.
+(:data:`MULTI_OUTPUT_FUSION_FLAG`), which makes the spin-out loops 1.6 to 4 times faster, and with
+one spin-out's loop compiled as one kernel (:data:`SMALL_LOOP_BYTES`); a library user switches that on
+with :func:`enable_multi_output_fusion` before JAX's first computation.
 """
 
 from __future__ import annotations
@@ -26,11 +27,23 @@ CACHE_DIR_VARIABLE = "INVRECON_CACHE_DIR"
 
 _OFF = ("off", "0", "false", "no", "")
 
-MULTI_OUTPUT_FUSION_FLAG = "--xla_backend_extra_options=xla_cpu_use_multi_output_fusion"
+SMALL_LOOP_BYTES = 32_768
+"""XLA's CPU compiler emits a ``while_loop`` that accesses fewer bytes than this (by its cost analysis)
+as one kernel, not as a kernel launch per operation and step (the backend option
+``xla_cpu_small_while_loop_byte_threshold``). One spin-out's loop accesses between 20,000 and 25,000
+bytes, so it runs as one kernel, three to four times faster; a loop of two or more spin-outs (a solve's
+vehicles, a batch) is larger and stays as it is: compiled whole, such loops cost the solve seconds of
+compiling more than they save it (docs/trajectory.md, "Speed")."""
+
+MULTI_OUTPUT_FUSION_FLAG = (
+    "--xla_backend_extra_options=xla_cpu_use_multi_output_fusion,"
+    f"xla_cpu_small_while_loop_byte_threshold={SMALL_LOOP_BYTES}"
+)
 """The ``XLA_FLAGS`` entry that lets XLA's CPU compiler fuse operations whose results several others
-use into one kernel with several outputs. A Runge-Kutta step of the spin-out has many such results
-(each wheel's slip, load and force); without it the step is about 120 small kernels, whose launches
-dominate the run (docs/trajectory.md, "Speed").
+use into one kernel with several outputs, and compile a loop smaller than :data:`SMALL_LOOP_BYTES`
+as one kernel. A Runge-Kutta step of the spin-out has many such results (each wheel's slip, load and
+force); without fusion the step is about 120 small kernels, with it about 66, whose launches dominate
+the run of a loop of kernels (docs/trajectory.md, "Speed").
 
 It is an experimental option of XLA's CPU compiler. With jaxlib 0.10.2 it aborts the process while
 compiling some reverse-mode programs (NumPyro's NUTS sampler, the gradient of an occupant's ridedown
@@ -151,8 +164,12 @@ def with_flags(given: str, added: str) -> str:
 def multi_output_fusion_enabled() -> bool:
     """Whether ``XLA_FLAGS`` asks XLA's CPU compiler for multi-output fusion
     (:data:`MULTI_OUTPUT_FUSION_FLAG`) where XLA reads it (:func:`read_flags`)."""
-    option = MULTI_OUTPUT_FUSION_FLAG.split("=", 1)[1]
-    return any(option in flag for flag in read_flags(os.environ.get("XLA_FLAGS", "")))
+    name, options = MULTI_OUTPUT_FUSION_FLAG.split("=", 1)
+    fusion = options.split(",")[0]
+    return any(
+        flag.startswith(name + "=") and fusion in flag.split("=", 1)[1].split(",")
+        for flag in read_flags(os.environ.get("XLA_FLAGS", ""))
+    )
 
 
 def multi_output_fusion_environment() -> dict[str, str]:

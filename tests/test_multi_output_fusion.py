@@ -21,7 +21,10 @@ from invrecon.config import (
     read_flags,
     with_flags,
 )
+from invrecon.models.trajectory import Settings, rest_state_forward
 from invrecon.units import MPH
+
+from .conftest import ACCORD
 
 
 def test_the_command_line_adds_the_flag_to_those_given(monkeypatch):
@@ -145,3 +148,49 @@ def test_the_command_lines_fused_solve_converges_and_covers_the_true_speeds():
         speed = vehicle["impact_speed_mps"]
         assert speed["lo"] < true_speed < speed["hi"]
         assert speed["value"] == pytest.approx(true_speed, rel=0.01)
+
+
+SPIN_OUTS_AS_ONE_KERNEL = """
+import sys
+import jax, jax.numpy as jnp
+from invrecon.case import load_case
+from invrecon.config import enable_float64, enable_multi_output_fusion
+enable_multi_output_fusion()
+enable_float64()
+from invrecon.models.trajectory import Settings, rest_state_forward
+from invrecon.workflows.inputs import initial_state, scene_from_case, vehicle_model, wheel_conditions
+
+case = load_case(sys.argv[1])
+spec = case.vehicles[0]
+args = (vehicle_model(spec), wheel_conditions(spec), scene_from_case(case), initial_state(spec))
+one = jax.jit(rest_state_forward, static_argnums=4).lower(*args, Settings()).compile()
+two_starts = jax.tree_util.tree_map(lambda a: jnp.stack([a, a]), args[3])
+two = jax.jit(jax.vmap(rest_state_forward, in_axes=(None, None, None, 0, None)), static_argnums=4)
+two = two.lower(*args[:3], two_starts, Settings()).compile()
+for program in (one, two):
+    calls = [line for line in program.as_text().splitlines() if "xla_cpu_small_call" in line]
+    print(sum(line.split("= ", 1)[1].startswith(("(f64[6]", "(f64[2,6]")) for line in calls))
+rest = one(*args)
+print(repr([float(rest.state.x), float(rest.state.y), float(rest.state.heading), float(rest.time)]))
+"""
+
+
+def test_one_spin_out_runs_as_one_kernel_with_the_command_lines_flag(accord):
+    # With MULTI_OUTPUT_FUSION_FLAG, XLA's CPU compiler emits a loop under SMALL_LOOP_BYTES as one
+    # kernel (a call marked xla_cpu_small_call): one spin-out's stepping loop, whose state is f64[6], is
+    # such a call; the loop of two spin-outs (f64[2,6]) is not. The arithmetic is unchanged: the same
+    # rest as this process's, which runs without the flag.
+    environment = {
+        k: v for k, v in os.environ.items() if k not in ("XLA_FLAGS", MULTI_OUTPUT_FUSION_VARIABLE)
+    }
+    command = [sys.executable, "-c", SPIN_OUTS_AS_ONE_KERNEL, str(ACCORD)]
+    out = subprocess.run(command, env=environment, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-2000:]
+    one, two, rest = out.stdout.strip().splitlines()[-3:]
+    assert (int(one), int(two)) == (1, 0)
+    vehicle, wheels, scene, start = accord
+    expected = jax.jit(rest_state_forward, static_argnums=4)(vehicle, wheels, scene, start, Settings())
+    x, y, heading, stop_time = json.loads(rest)
+    state = expected.state
+    np.testing.assert_allclose([x, y, heading], [state.x, state.y, state.heading], rtol=1e-12, atol=1e-12)
+    assert stop_time == pytest.approx(float(expected.time), rel=1e-12)
