@@ -27,13 +27,14 @@ CACHE_DIR_VARIABLE = "INVRECON_CACHE_DIR"
 
 _OFF = ("off", "0", "false", "no", "")
 
-SMALL_LOOP_BYTES = 32_768
+SMALL_LOOP_BYTES = 24_576
 """XLA's CPU compiler emits a ``while_loop`` that accesses fewer bytes than this (by its cost analysis)
 as one kernel, not as a kernel launch per operation and step (the backend option
-``xla_cpu_small_while_loop_byte_threshold``). One spin-out's loop accesses between 20,000 and 25,000
-bytes, so it runs as one kernel, three to four times faster; a loop of two or more spin-outs (a solve's
-vehicles, a batch) is larger and stays as it is: compiled whole, such loops cost the solve seconds of
-compiling more than they save it (docs/trajectory.md, "Speed")."""
+``xla_cpu_small_while_loop_byte_threshold``). One spin-out's loop accesses between 20,000 and 21,000
+bytes, so it runs as one kernel, three to four times faster. Larger loops stay as they are: a loop of
+two or more spin-outs (a solve's vehicles, a batch), and the crash3 trajectory option's Broyden loop
+around one spin-out (28,000 to 32,768 bytes), which compiled whole costs a one-vehicle solve seconds
+of compiling (docs/trajectory.md, "Speed")."""
 
 MULTI_OUTPUT_FUSION_FLAG = (
     "--xla_backend_extra_options=xla_cpu_use_multi_output_fusion,"
