@@ -36,9 +36,11 @@ two or more spin-outs (a solve's vehicles, a batch), and the crash3 trajectory o
 around one spin-out (28,000 to 32,768 bytes), which compiled whole costs a one-vehicle solve seconds
 of compiling (docs/trajectory.md, "Speed")."""
 
+_BACKEND_OPTIONS = "--xla_backend_extra_options"
+_FUSION_OPTION = "xla_cpu_use_multi_output_fusion"
+
 MULTI_OUTPUT_FUSION_FLAG = (
-    "--xla_backend_extra_options=xla_cpu_use_multi_output_fusion,"
-    f"xla_cpu_small_while_loop_byte_threshold={SMALL_LOOP_BYTES}"
+    f"{_BACKEND_OPTIONS}={_FUSION_OPTION},xla_cpu_small_while_loop_byte_threshold={SMALL_LOOP_BYTES}"
 )
 """The ``XLA_FLAGS`` entry that lets XLA's CPU compiler fuse operations whose results several others
 use into one kernel with several outputs, and compile a loop smaller than :data:`SMALL_LOOP_BYTES`
@@ -165,12 +167,11 @@ def with_flags(given: str, added: str) -> str:
 def multi_output_fusion_enabled() -> bool:
     """Whether ``XLA_FLAGS`` asks XLA's CPU compiler for multi-output fusion
     (:data:`MULTI_OUTPUT_FUSION_FLAG`) where XLA reads it (:func:`read_flags`)."""
-    name, options = MULTI_OUTPUT_FUSION_FLAG.split("=", 1)
-    fusion = options.split(",")[0]
-    return any(
-        flag.startswith(name + "=") and fusion in flag.split("=", 1)[1].split(",")
-        for flag in read_flags(os.environ.get("XLA_FLAGS", ""))
-    )
+    for flag in read_flags(os.environ.get("XLA_FLAGS", "")):
+        name, _, options = flag.partition("=")
+        if name == _BACKEND_OPTIONS and _FUSION_OPTION in options.split(","):
+            return True
+    return False
 
 
 def multi_output_fusion_environment() -> dict[str, str]:
